@@ -231,7 +231,7 @@ fn end_stop_holds_the_piston_and_releases_it() {
 #[test]
 fn coulomb_friction_needs_breakaway_then_runs_with_the_kinetic_offset() {
     let k = 0.05;
-    let f = Effect::CoulombFriction { kinetic_v: 0.3, breakaway_v: 0.8, stick_velocity_m_s: 0.002 };
+    let f = Effect::CoulombFriction { kinetic_v: 0.3, breakaway_v: 0.8, breakaway_charge_v_s: 0.0, stick_velocity_m_s: 0.002 };
     let a = aug(integrator(k), vec![f]);
     // Below breakaway: stuck.
     let y = a.simulate(&vec![0.7; 200], 0.0);
@@ -248,11 +248,27 @@ fn coulomb_friction_needs_breakaway_then_runs_with_the_kinetic_offset() {
 }
 
 #[test]
+fn breakaway_charge_delays_the_start_by_charge_over_flow() {
+    let k = 0.05;
+    // Charge 0.05 V·s; at u = 1.5 V beyond a 0.5 V band the flow is 1 V: 5 samples stuck.
+    let f = Effect::CoulombFriction { kinetic_v: 0.2, breakaway_v: 0.5, breakaway_charge_v_s: 0.05, stick_velocity_m_s: 0.002 };
+    let a = aug(integrator(k), vec![f]);
+    let y = a.simulate(&vec![1.5; 100], 0.0);
+    // Charge after the step at sample j: (j+1)·0.01 V·s; it reaches 0.05 at j = 4, so u acts from
+    // sample 4 on and y moves at sample 5.
+    assert!(y[..5].iter().all(|&v| v == 0.0), "{:?}", &y[..6]);
+    assert_relative_eq!(y[5], k * TS * 1.0, max_relative = 1e-12);
+    // A half-size flow takes twice as long.
+    let y = a.simulate(&vec![1.0; 100], 0.0);
+    assert!(y[..10].iter().all(|&v| v == 0.0) && y[10] > 0.0, "{:?}", &y[..12]);
+}
+
+#[test]
 fn every_effect_is_predicted_exactly_on_its_own_noise_free_data() {
     let all = vec![
         Effect::ValveSaturation { u_sat_v: 2.5 },
         Effect::DeadTime { delay_s: 0.033 },
-        Effect::CoulombFriction { kinetic_v: 0.2, breakaway_v: 0.5, stick_velocity_m_s: 0.003 },
+        Effect::CoulombFriction { kinetic_v: 0.2, breakaway_v: 0.5, breakaway_charge_v_s: 0.02, stick_velocity_m_s: 0.003 },
         Effect::DirectionAsymmetry { asymmetry: 0.1 },
         Effect::SupplyPressureDrift { gain_rate_per_s: -0.01 },
         Effect::LoadChange { at_s: 2.0, gain_factor: 0.8, lag_s: 0.05 },
@@ -314,7 +330,7 @@ fn stepping_simulator_matches_the_batch_simulation() {
         vec![
             Effect::DeadTime { delay_s: 0.027 },
             Effect::ValveSaturation { u_sat_v: 2.2 },
-            Effect::CoulombFriction { kinetic_v: 0.2, breakaway_v: 0.5, stick_velocity_m_s: 0.003 },
+            Effect::CoulombFriction { kinetic_v: 0.2, breakaway_v: 0.5, breakaway_charge_v_s: 0.02, stick_velocity_m_s: 0.003 },
             Effect::Backlash { play_m: 0.001 },
             Effect::SensorDrift { rate_m_s: 1e-4 },
         ],

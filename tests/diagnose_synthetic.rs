@@ -1,81 +1,125 @@
-//! Diagnosis of synthetic closed-loop step tests whose "truth" is an augmented Hammerstein model.
+//! Proof on concealed effects, synthetic: the "plant" is an augmented Hammerstein model with one
+//! effect at a modest magnitude, run in closed loop on steps of both signs with sensor noise; the
+//! diagnosis gets the plain model and the recording only. For every effect and three seeds: the top
+//! finding names the effect, its parameter is within the stated tolerance of the truth, and the
+//! held-out fit improves. Clean recordings give no finding; two effects at once are both found.
 
 mod diagnose_support;
 
 use diagnose_support as s;
-use epa::diagnose::{diagnose, Options};
+use epa::diagnose::{diagnose, Options, Outcome};
 use epa::model::augmented::Effect;
 use epa::model::ModelFile;
+use rayon::prelude::*;
 
-fn run(effects: Vec<Effect>, seed: u64) -> epa::diagnose::Outcome {
+const SECONDS: f64 = 20.0;
+
+fn run(effects: Vec<Effect>, seed: u64) -> Outcome {
+    run_for(effects, seed, SECONDS)
+}
+
+fn run_for(effects: Vec<Effect>, seed: u64, seconds: f64) -> Outcome {
     let truth = s::truth(effects);
-    let r = s::step_reference(seed, 36.0, 2.0);
+    let r = s::step_reference(seed, seconds, 2.0);
     let rec = s::closed_loop(&truth, &r, seed);
     let model = ModelFile::new(&s::truth_base(), s::TS);
     diagnose(&model, &rec, &Options { seed, ..Default::default() }, &|_| {}).unwrap()
 }
 
+fn param(o: &Outcome, rank: usize, name: &str) -> f64 {
+    o.diagnosis.findings[rank].parameters.iter().find(|p| p.name == name).unwrap_or_else(|| panic!("no {name}")).value
+}
+
+/// (effect, truth, compared parameter, its true value, tolerance).
+fn cases() -> Vec<(Effect, &'static str, f64, f64)> {
+    vec![
+        (Effect::DeadTime { delay_s: 0.03 }, "delay_s", 0.03, 0.005),
+        (Effect::ValveSaturation { u_sat_v: 3.5 }, "u_sat_v", 3.5, 0.2),
+        (
+            Effect::CoulombFriction { kinetic_v: 0.3, breakaway_v: 0.8, breakaway_charge_v_s: 0.0, stick_velocity_m_s: 0.005 },
+            "kinetic_v",
+            0.3,
+            0.1,
+        ),
+        (Effect::Backlash { play_m: 0.001 }, "play_m", 0.001, 0.0003),
+        (Effect::SupplyPressureDrift { gain_rate_per_s: -0.006 }, "gain_rate_per_s", -0.006, 0.0015),
+        // Located to within one step hold (the change is only visible when the piston moves).
+        (Effect::LoadChange { at_s: 14.0, gain_factor: 0.85, lag_s: 0.05 }, "at_s", 14.0, 2.1),
+        (Effect::SensorDrift { rate_m_s: 2e-4 }, "rate_m_s", 2e-4, 5e-5),
+        (Effect::DirectionAsymmetry { asymmetry: 0.15 }, "asymmetry", 0.15, 0.03),
+        (Effect::AirCompressibility { wn_rad_s: 40.0, zeta: 0.3 }, "wn_rad_s", 40.0, 6.0),
+        (Effect::EndStop { y_min_m: -1.0, y_max_m: 0.165 }, "y_max_m", 0.165, 0.001),
+    ]
+}
+
 #[test]
-fn explore() {
-    let cases: Vec<(&str, Vec<Effect>)> = vec![
-        ("clean", vec![]),
-        ("dead_time", vec![Effect::DeadTime { delay_s: 0.03 }]),
-        ("valve_saturation", vec![Effect::ValveSaturation { u_sat_v: 3.5 }]),
-        ("coulomb_friction", vec![Effect::CoulombFriction { kinetic_v: 0.3, breakaway_v: 0.8, stick_velocity_m_s: 0.005 }]),
-        ("backlash", vec![Effect::Backlash { play_m: 0.001 }]),
-        ("supply_pressure_drift", vec![Effect::SupplyPressureDrift { gain_rate_per_s: -0.005 }]),
-        ("load_change", vec![Effect::LoadChange { at_s: 17.0, gain_factor: 0.85, lag_s: 0.05 }]),
-        ("sensor_drift", vec![Effect::SensorDrift { rate_m_s: 2e-4 }]),
-        ("direction_asymmetry", vec![Effect::DirectionAsymmetry { asymmetry: 0.15 }]),
-        ("air_compressibility", vec![Effect::AirCompressibility { wn_rad_s: 40.0, zeta: 0.3 }]),
-    ];
-    for (name, eff) in cases {
-        let t = std::time::Instant::now();
-        let o = run(eff, 1);
-        let d = &o.diagnosis;
-        eprintln!("=== {name} ({:.1} s)", t.elapsed().as_secs_f64());
-        for f in &d.findings {
-            eprintln!("  FOUND {} {:?} dBIC {:.1} rel {:.3} g {:.3}", f.effect, f.parameters.iter().map(|p| (p.name.clone(), p.value)).collect::<Vec<_>>(), f.score.delta_bic, f.score.rel_improvement, f.gain_factor);
-        }
-        for r in &d.rejected {
-            eprintln!("  rej {} dBIC {:.1} rel {:.3} {:?}", r.effect, r.score.delta_bic, r.score.rel_improvement, r.parameters.iter().map(|p| (p.name.clone(), p.value)).collect::<Vec<_>>());
-        }
+fn each_concealed_effect_is_named_and_measured_on_three_seeds() {
+    let jobs: Vec<(usize, u64)> = (0..cases().len()).flat_map(|i| (1..=3).map(move |s| (i, s))).collect();
+    let rows: Vec<(String, bool)> = jobs
+        .par_iter()
+        .map(|&(i, seed)| {
+            let (effect, pname, truth, tol) = cases()[i].clone();
+            let name = effect.name();
+            let o = run(vec![effect], seed);
+            let d = &o.diagnosis;
+            let Some(f) = d.findings.first() else {
+                return (format!("{name:>22} seed {seed}: NO FINDING"), false);
+            };
+            let fitted = if f.effect == name { param(&o, 0, pname) } else { f64::NAN };
+            let (b, a) = (&f.fit_before[1], &f.fit_after[1]);
+            let ok = f.effect == name && (fitted - truth).abs() <= tol && a.rms_m < b.rms_m && a.nrmse_fit_pct > b.nrmse_fit_pct;
+            let row = format!(
+                "{name:>22} seed {seed}: top {} {pname} = {fitted:.5} (truth {truth}, ±{tol}); 0.5 s fit {:.2} → {:.2} % \
+                 (RMS {:.3} → {:.3} mm); findings {}",
+                f.effect,
+                b.nrmse_fit_pct,
+                a.nrmse_fit_pct,
+                b.rms_m * 1e3,
+                a.rms_m * 1e3,
+                d.findings.len()
+            );
+            (row, ok)
+        })
+        .collect();
+    for (r, ok) in &rows {
+        eprintln!("{} {r}", if *ok { "ok  " } else { "FAIL" });
+    }
+    assert!(rows.iter().all(|r| r.1), "some concealed effects were not found (see the table above)");
+}
+
+#[test]
+fn clean_recordings_give_no_finding() {
+    let found: Vec<(u64, Vec<String>)> = (1..=3u64)
+        .into_par_iter()
+        .map(|seed| (seed, run(vec![], seed).diagnosis.findings.iter().map(|f| f.effect.clone()).collect()))
+        .collect();
+    for (seed, f) in &found {
+        assert!(f.is_empty(), "seed {seed}: invented {f:?}");
     }
 }
 
 #[test]
-fn landscape() {
-    use epa::model::augmented::AugmentedModel;
-    let truth = s::truth(vec![Effect::DeadTime { delay_s: 0.03 }]);
-    let r = s::step_reference(1, 36.0, 2.0);
-    let rec = s::closed_loop(&truth, &r, 1);
-    for d in [0.0, 0.01, 0.02, 0.025, 0.03, 0.035, 0.05, 0.1] {
-        for g in [0.98, 1.0, 1.02] {
-            let mut b = s::truth_base();
-            b.arx.b.iter_mut().for_each(|v| *v *= g);
-            let m = AugmentedModel::new(b, s::TS, vec![Effect::DeadTime { delay_s: d }]).unwrap();
-            let p = m.predict(&rec.u, &rec.y, 50);
-            let sse: f64 = p.iter().zip(&rec.y).skip(100).map(|(a, b)| (a - b).powi(2)).sum();
-            eprintln!("d {d} g {g} rms {:.4} mm", (sse / (rec.y.len() - 100) as f64).sqrt() * 1e3);
-        }
+fn two_effects_at_once_are_both_found() {
+    let o = run_for(vec![Effect::DeadTime { delay_s: 0.03 }, Effect::Backlash { play_m: 0.001 }], 5, 36.0);
+    let d = &o.diagnosis;
+    let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
+    for f in &d.findings {
+        eprintln!("found {} {:?} {:?}", f.effect, f.parameters.iter().map(|p| p.value).collect::<Vec<_>>(), f.score);
     }
-}
-
-#[test]
-fn landscape2() {
-    use epa::model::augmented::AugmentedModel;
-    let fr = Effect::CoulombFriction { kinetic_v: 0.3, breakaway_v: 0.8, stick_velocity_m_s: 0.005 };
-    let truth = s::truth(vec![fr.clone()]);
-    let r = s::step_reference(1, 36.0, 2.0);
-    let rec = s::closed_loop(&truth, &r, 1);
-    for (stick, play) in [(0.005, 0.0), (0.005, 0.000185), (0.005, 0.0004), (0.003, 0.0), (0.003, 0.000185)] {
-        let fr = Effect::CoulombFriction { kinetic_v: 0.3, breakaway_v: 0.8, stick_velocity_m_s: stick };
-        let m = AugmentedModel::new(s::truth_base(), s::TS, vec![fr, Effect::Backlash { play_m: play }]).unwrap();
-        let p = m.predict(&rec.u, &rec.y, 50);
-        let sse: f64 = p.iter().zip(&rec.y).skip(100).map(|(a, b)| (a - b).powi(2)).sum();
-        let ys = epa::diagnose::signals::savgol(&rec.y, 4);
-        let p = m.predict(&rec.u, &ys, 54);
-        let sse2: f64 = p.iter().zip(&rec.y).skip(100).map(|(a, b)| (a - b).powi(2)).sum();
-        eprintln!("stick {stick} play {play} rms {:.4} mm smoothed {:.4}", (sse / (rec.y.len() - 100) as f64).sqrt() * 1e3, (sse2 / (rec.y.len() - 100) as f64).sqrt() * 1e3);
+    for r in &d.rejected {
+        eprintln!("rejected {} {:?} {:?} {}", r.effect, r.parameters.iter().map(|p| p.value).collect::<Vec<_>>(), r.score, r.reason);
     }
+    assert!(names.contains(&"dead_time") && names.contains(&"backlash"), "{names:?}");
+    assert_eq!(d.findings.len(), 2, "{names:?}");
+    let get = |effect: &str, p: &str| {
+        d.findings.iter().find(|f| f.effect == effect).unwrap().parameters.iter().find(|q| q.name == p).unwrap().value
+    };
+    assert!((get("dead_time", "delay_s") - 0.03).abs() < 0.005);
+    assert!((get("backlash", "play_m") - 0.001).abs() < 0.0003);
+    // Held-out fit improves at every stage; the final model is better than the given one.
+    for f in &d.findings {
+        assert!(f.fit_after[1].rms_m < f.fit_before[1].rms_m, "{}", f.effect);
+    }
+    assert!(d.fit_final[1].rms_m < 0.5 * d.fit_given[1].rms_m);
+    eprintln!("{}", d.summary);
 }

@@ -78,16 +78,23 @@ pub fn library(ctx: &Context) -> Vec<Candidate> {
             name: "dead_time",
             params: vec![p("delay_s", "s", 0.0, 0.15)],
             neutral: vec![0.0],
-            build: |x, _| Effect::DeadTime { delay_s: x[0] },
+            // Below one sample a "delay" is an input filter (valve spool dynamics) that the ARX's
+            // B taps already model: it counts as none.
+            build: |x, c| Effect::DeadTime { delay_s: if x[0] < c.ts { 0.0 } else { x[0] } },
         },
         Candidate {
             name: "coulomb_friction",
             // Fitted as kinetic offset + breakaway excess, so breakaway >= kinetic by construction.
-            params: vec![p("kinetic_v", "V", 0.0, 0.3 * umax), p("breakaway_excess_v", "V", 0.0, 0.3 * umax)],
-            neutral: vec![0.0, 0.0],
+            params: vec![
+                p("kinetic_v", "V", 0.0, 0.3 * umax),
+                p("breakaway_excess_v", "V", 0.0, 0.3 * umax),
+                p("breakaway_charge_v_s", "V·s", 0.0, 0.1 * umax),
+            ],
+            neutral: vec![0.0, 0.0, 0.0],
             build: |x, c| Effect::CoulombFriction {
                 kinetic_v: x[0],
                 breakaway_v: x[0] + x[1],
+                breakaway_charge_v_s: x[2],
                 stick_velocity_m_s: c.v_rest,
             },
         },

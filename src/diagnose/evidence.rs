@@ -103,12 +103,16 @@ pub fn explain(i: &Inputs) -> Explained {
                 "The model misses the valve's saturation at about ±{u_sat_v:.2} V: commands beyond it do not move the piston faster."
             )
         }
-        Effect::CoulombFriction { kinetic_v, breakaway_v, stick_velocity_m_s } => {
+        Effect::CoulombFriction { kinetic_v, breakaway_v, breakaway_charge_v_s, stick_velocity_m_s } => {
             derived.push(param("kinetic_velocity_equivalent_m_s", kinetic_v * kv, "m/s"));
             derived.push(param("breakaway_velocity_equivalent_m_s", breakaway_v * kv, "m/s"));
             derived.push(param("model_velocity_gain_m_s_per_v", kv, "m/s/V"));
+            // Start delay at a full-scale command (the breakaway charge over the dead-zone output).
+            let u_full = p.base.deadzone.apply(p.ctx.u_absmax.max(breakaway_v + 0.1) - breakaway_v).abs().max(1e-9);
+            derived.push(param("start_delay_at_largest_command_s", breakaway_charge_v_s / u_full, "s"));
             numbers.insert("kinetic_v".into(), json!(kinetic_v));
             numbers.insert("breakaway_v".into(), json!(breakaway_v));
+            numbers.insert("breakaway_charge_v_s".into(), json!(breakaway_charge_v_s));
             for name in ["after_start", "after_reversal", "rest"] {
                 if let Some(s) = stats.iter().find(|s| s.name == name) {
                     numbers.insert(format!("removed_energy_share_{name}"), json!(s.energy_share));
@@ -117,8 +121,10 @@ pub fn explain(i: &Inputs) -> Explained {
             }
             text.push(format!(
                 "Friction as an equivalent valve command: {kinetic_v:.2} V against the motion while moving, {breakaway_v:.2} V \
-                 needed to break away from rest (rest = model velocity below {:.1} mm/s); at the model's gain of {:.1} mm/s \
-                 per V that is {:.1} mm/s and {:.1} mm/s of velocity.",
+                 needed to break away from rest, and a breakaway pressure worth {breakaway_charge_v_s:.3} V·s of flow \
+                 (a start delay of {:.0} ms at the largest command); rest = model velocity below {:.1} mm/s. At the model's \
+                 gain of {:.1} mm/s per V the offsets are {:.1} mm/s and {:.1} mm/s of velocity.",
+                1e3 * breakaway_charge_v_s / u_full,
                 stick_velocity_m_s * 1e3,
                 kv * 1e3,
                 kinetic_v * kv * 1e3,
@@ -126,8 +132,9 @@ pub fn explain(i: &Inputs) -> Explained {
             ));
             format!(
                 "The model misses Coulomb friction with stiction, equivalent to about {kinetic_v:.2} V of valve command \
-                 against the motion and {breakaway_v:.2} V to break away from rest (unit: V of valve command; the model \
-                 has no force scale)."
+                 against the motion, {breakaway_v:.2} V to break away and a {:.0} ms start delay at full command (units: V \
+                 and V·s of valve command; the model has no force scale).",
+                1e3 * breakaway_charge_v_s / u_full
             )
         }
         Effect::Backlash { play_m } => {

@@ -7,7 +7,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::candidates::{Candidate, Context};
-use super::search::{polish, pso, PsoConfig};
+use super::search::polish;
+use crate::ident::{minimise, PsoConfig};
 
 /// The ARX gain is re-fitted within this factor of the stage's gain.
 const GAIN_RANGE: f64 = 1.5;
@@ -55,6 +56,25 @@ pub struct Problem<'a> {
     pub seed: u64,
     /// Effects the given model already has (kept; not candidates again).
     pub initial: Vec<Effect>,
+}
+
+/// Split a flat parameter vector back into the fitted effects' vectors.
+fn unflatten(fitted: &[(Candidate, Vec<f64>)], x: &[f64]) -> Vec<(Candidate, Vec<f64>)> {
+    let mut at = 0;
+    fitted
+        .iter()
+        .map(|(c, _)| {
+            let n = c.params.len();
+            at += n;
+            (c.clone(), x[at - n..at].to_vec())
+        })
+        .collect()
+}
+
+/// Whether the k-step prediction is affine in the ARX gain with this effect: true when the effect
+/// acts on the input side or adds to the output, false when it depends on the simulated motion.
+fn affine_in_gain(e: &Effect) -> bool {
+    !matches!(e, Effect::CoulombFriction { .. } | Effect::Backlash { .. } | Effect::EndStop { .. })
 }
 
 /// A model stage: the effects so far and the ARX gain factor re-fitted with them.
@@ -111,7 +131,13 @@ impl Problem<'_> {
         }
         let g = if den > 0.0 { (g0 + h * num / den).clamp(g0 / GAIN_RANGE, g0 * GAIN_RANGE) } else { g0 };
         let sse_a: f64 = idx.iter().zip(&ya).map(|(&i, a)| (self.y[i] - a).powi(2)).sum();
-        let sse = self.sse(&self.model(g, effects), idx);
+        let sse = if effects.iter().all(affine_in_gain) {
+            // Exact: the prediction at g is the affine combination of the two.
+            let t = (g - g0) / h;
+            idx.iter().zip(&ya).zip(&yb).map(|((&i, a), b)| (self.y[i] - a - t * (b - a)).powi(2)).sum()
+        } else {
+            self.sse(&self.model(g, effects), idx)
+        };
         if sse <= sse_a { (g, sse) } else { (g0, sse_a) }
     }
 
@@ -125,6 +151,23 @@ impl Problem<'_> {
 
     fn effects_of(&self, fitted: &[(Candidate, Vec<f64>)]) -> Vec<Effect> {
         self.initial.iter().cloned().chain(fitted.iter().map(|(c, x)| c.build(x, &self.ctx))).collect()
+    }
+
+    /// Re-fit all found effects of `s` jointly: PSO over all their parameters (seeded with the
+    /// current values), then the coordinate polish; the gain in closed form inside. Correlated
+    /// parameters (a dead time that absorbed part of a backlash) need the joint search.
+    pub fn refit_jointly(&self, s: &Stage, seed: u64) -> Stage {
+        let bounds: Vec<(f64, f64)> = s.fitted.iter().flat_map(|(c, _)| c.params.iter().map(|q| (q.lo, q.hi))).collect();
+        let x0: Vec<f64> = s.fitted.iter().flat_map(|(_, v)| v.iter().copied()).collect();
+        let unflat = |x: &[f64]| unflatten(&s.fitted, x);
+        let f = |x: &[f64]| self.best_gain(&self.effects_of(&unflat(x)), s.gain, &self.fit_idx).1;
+        let cfg = pso_config(bounds.len(), seed);
+        let mut x = minimise(&f, &bounds, &[x0.clone()], &cfg).map(|r| r.best).unwrap_or(x0);
+        polish(&bounds, &mut x, 8, &f);
+        let fitted = unflat(&x);
+        let effects = self.effects_of(&fitted);
+        let (gain, _) = self.best_gain(&effects, s.gain, &self.fit_idx);
+        Stage { effects, gain, fitted }
     }
 
     /// Re-fit the found effects jointly (coordinate polish of all their parameters, gain in closed
@@ -159,6 +202,8 @@ impl Problem<'_> {
 #[derive(Clone, Debug)]
 pub struct Scored {
     pub name: &'static str,
+    /// The stage with this candidate (earlier effects jointly re-fitted with it).
+    pub joint: Stage,
     pub x: Vec<f64>,
     pub effect: Effect,
     pub gain: f64,
@@ -183,7 +228,9 @@ pub struct Round {
 }
 
 fn pso_config(dims: usize, seed: u64) -> PsoConfig {
-    PsoConfig { particles: 6 + 3 * dims, iterations: 8 + 4 * dims, seed, ..Default::default() }
+    // Small swarms: one to three parameters, and the polish afterwards. Candidates already run in
+    // parallel, so the swarm is evaluated serially.
+    PsoConfig { particles: 6 + 3 * dims, iterations: 8 + 4 * dims, seed, parallel: false, ..Default::default() }
 }
 
 fn seed_for(seed: u64, name: &str, round: usize) -> u64 {
@@ -195,8 +242,10 @@ fn seed_for(seed: u64, name: &str, round: usize) -> u64 {
     h ^ seed.wrapping_mul(0x9E3779B97F4A7C15) ^ (round as u64).wrapping_mul(0xD1B54A32D192ED03)
 }
 
-/// Fit one candidate on top of `stage`: PSO over its parameters, the gain in closed form inside.
-pub fn fit_candidate(p: &Problem, stage: &Stage, c: &Candidate, round: usize) -> (Vec<f64>, Effect, f64) {
+/// Fit one candidate on top of `stage`: PSO over its parameters (the gain in closed form inside),
+/// then a joint polish of its parameters with those of the effects found before, so that the pair
+/// is credited with what they explain together. Returns the joint stage and the candidate's vector.
+pub fn fit_candidate(p: &Problem, stage: &Stage, c: &Candidate, round: usize) -> (Stage, Vec<f64>) {
     let bounds: Vec<(f64, f64)> = c.params.iter().map(|s| (s.lo, s.hi)).collect();
     let with = |x: &[f64]| {
         let mut eff = stage.effects.clone();
@@ -204,11 +253,19 @@ pub fn fit_candidate(p: &Problem, stage: &Stage, c: &Candidate, round: usize) ->
         eff
     };
     let f = |x: &[f64]| p.best_gain(&with(x), stage.gain, &p.fit_idx).1;
-    let (mut x, _) = pso(&bounds, &[c.neutral.clone()], &pso_config(bounds.len(), seed_for(p.seed, c.name, round)), &f);
+    let cfg = pso_config(bounds.len(), seed_for(p.seed, c.name, round));
+    let mut x = minimise(&f, &bounds, &[c.neutral.clone()], &cfg).map(|r| r.best).unwrap_or_else(|_| c.neutral.clone());
     polish(&bounds, &mut x, 10, &f);
     let (g, _) = p.best_gain(&with(&x), stage.gain, &p.fit_idx);
-    let e = c.build(&x, &p.ctx);
-    (x, e, g)
+    let mut joint = stage.clone();
+    joint.effects = with(&x);
+    joint.gain = g;
+    joint.fitted.push((c.clone(), x));
+    if joint.fitted.len() > 1 {
+        joint = p.refit_jointly(&joint, seed_for(p.seed, c.name, round + 100));
+    }
+    let x = joint.fitted.last().map(|(_, v)| v.clone()).unwrap_or_default();
+    (joint, x)
 }
 
 /// The result of forward selection: the rounds, and the stages (0 = null, i = after the i-th
@@ -238,10 +295,10 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
             .par_iter()
             .map(|c| {
                 progress(&format!("round {}: fitting {}", r + 1, c.name));
-                let (x, effect, gain) = fit_candidate(p, &stage, c, r);
-                let mut eff = stage.effects.clone();
-                eff.push(effect.clone());
-                let val_sse = p.sse(&p.model(gain, &eff), &p.val_idx);
+                let (joint, x) = fit_candidate(p, &stage, c, r);
+                let effect = joint.effects.last().cloned().expect("candidate effect");
+                let gain = joint.gain;
+                let val_sse = p.sse(&p.stage_model(&joint), &p.val_idx);
                 let k = c.params.len();
                 let ratio = if val_sse > 0.0 { base_val_sse / val_sse } else { f64::INFINITY };
                 let delta_bic = n_eff * ratio.ln() - k as f64 * n_eff.ln();
@@ -262,6 +319,7 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
                 }
                 Scored {
                     name: c.name,
+                    joint,
                     x,
                     effect,
                     gain,
@@ -283,16 +341,50 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
         rounds.push(Round { base: stage.clone(), base_val_sse, n_eff, scored, accepted });
         let Some(i) = accepted else { break };
         let s = &rounds[r].scored[i];
-        let cand = left.iter().find(|c| c.name == s.name).map(|c| (*c).clone()).expect("accepted candidate");
-        let mut next = stage.clone();
-        next.effects.push(s.effect.clone());
-        next.gain = s.gain;
-        next.fitted.push((cand, s.x.clone()));
-        progress("re-fitting the effects found so far jointly");
-        stage = p.polish_stage(&next);
+        // Already jointly re-fitted inside `fit_candidate`.
+        stage = s.joint.clone();
         stages.push(stage.clone());
         let name = s.name;
         left.retain(|c| c.name != name);
     }
     Selection { rounds, stages }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnose::candidates::Context;
+    use crate::model::{Arx, DeadZone};
+
+    /// The closed-form gain of an affine case equals the gain found by a fine scan.
+    #[test]
+    fn best_gain_matches_a_scan() {
+        let base = Hammerstein::new(DeadZone::new(-0.5, 0.4, 1.0, 1.0).unwrap(), Arx::new(vec![-1.8, 0.8], vec![4e-4, 2e-4], 1).unwrap()).unwrap();
+        let u: Vec<f64> = (0..1500).map(|k| 3.0 * (0.013 * k as f64).sin() + (0.11 * k as f64).cos()).collect();
+        let mut truth = base.clone();
+        truth.arx.b.iter_mut().for_each(|b| *b *= 1.13);
+        let truth = AugmentedModel { base: truth, ts: 0.01, effects: vec![Effect::DeadTime { delay_s: 0.02 }] };
+        let y: Vec<f64> = truth.simulate(&u, 0.0).iter().enumerate().map(|(i, v)| v + 1e-4 * ((i * 37) % 11) as f64).collect();
+        let ctx = Context { ts: 0.01, duration: 15.0, u_absmax: 4.0, y_min: -0.1, y_max: 0.1, noise: 1e-5, v_rest: 0.003 };
+        let p = Problem {
+            u: &u,
+            y: &y,
+            y_obs: y.clone(),
+            lag: 0,
+            ts: 0.01,
+            base,
+            k: 30,
+            fit_idx: (100..1500).step_by(3).collect(),
+            val_idx: vec![],
+            ctx,
+            seed: 1,
+            initial: vec![],
+        };
+        let eff = vec![Effect::DeadTime { delay_s: 0.02 }];
+        let (g, sse) = p.best_gain(&eff, 1.0, &p.fit_idx);
+        let scan = (0..=400).map(|i| 0.9 + i as f64 * 0.001).map(|g| (g, p.sse(&p.model(g, &eff), &p.fit_idx)));
+        let (gs, ss) = scan.min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+        assert!((g - gs).abs() < 1.5e-3 && (g - 1.13).abs() < 0.01, "{g} vs scan {gs}");
+        assert!((sse - p.sse(&p.model(g, &eff), &p.fit_idx)).abs() <= 1e-9 * sse.max(1e-300) + 1e-18 && sse <= ss * (1.0 + 1e-6));
+    }
 }

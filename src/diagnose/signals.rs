@@ -151,7 +151,7 @@ mod tests {
         let n_white = effective_samples(&w, &idx);
         assert!(n_white > 15000.0, "{n_white}");
         // MA(9) of white noise: tau = 1 + 2 Σ (10 − l)/10 = 10.
-        let ma: Vec<f64> = (0..20000).map(|i| w[i.saturating_sub(9)..=i].iter().sum()).collect();
+        let ma: Vec<f64> = (0..20000usize).map(|i| w[i.saturating_sub(9)..=i].iter().sum()).collect();
         let n_ma = effective_samples(&ma, &idx);
         assert!((n_ma / 2000.0 - 1.0).abs() < 0.2, "{n_ma}");
     }

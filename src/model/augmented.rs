@@ -27,9 +27,18 @@ use super::{Hammerstein, ModelError, ModelFile, Plant};
 #[serde(tag = "effect", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Effect {
     /// Coulomb friction with stiction, as an equivalent valve command: while moving, the command is
-    /// offset by `kinetic_v` against the motion; from rest it must exceed `breakaway_v` (≥ kinetic)
-    /// to move, which gives the slip jump. "Rest" = model velocity below `stick_velocity_m_s`.
-    CoulombFriction { kinetic_v: f64, breakaway_v: f64, stick_velocity_m_s: f64 },
+    /// offset by `kinetic_v` against the motion; from rest it must exceed `breakaway_v` (≥ kinetic),
+    /// and the flow it lets through must first build up the breakaway pressure: the piston starts
+    /// once the dead-zone output integrated since it stuck reaches `breakaway_charge_v_s` (V·s; a
+    /// start delay of charge/u_d, longer for small commands). "Rest" = model velocity below
+    /// `stick_velocity_m_s`.
+    CoulombFriction {
+        kinetic_v: f64,
+        breakaway_v: f64,
+        #[serde(default)]
+        breakaway_charge_v_s: f64,
+        stick_velocity_m_s: f64,
+    },
     /// Extra pure input delay in s (fractional samples by linear interpolation).
     DeadTime { delay_s: f64 },
     /// The valve opening saturates: the command is clipped to ±`u_sat_v` before the dead-zone.
@@ -85,9 +94,10 @@ impl Effect {
     /// Parameters as (name, value, unit), names as in the serialised form.
     pub fn parameters(&self) -> Vec<(&'static str, f64, &'static str)> {
         match *self {
-            Effect::CoulombFriction { kinetic_v, breakaway_v, stick_velocity_m_s } => vec![
+            Effect::CoulombFriction { kinetic_v, breakaway_v, breakaway_charge_v_s, stick_velocity_m_s } => vec![
                 ("kinetic_v", kinetic_v, "V"),
                 ("breakaway_v", breakaway_v, "V"),
+                ("breakaway_charge_v_s", breakaway_charge_v_s, "V·s"),
                 ("stick_velocity_m_s", stick_velocity_m_s, "m/s"),
             ],
             Effect::DeadTime { delay_s } => vec![("delay_s", delay_s, "s")],
@@ -114,11 +124,14 @@ impl Effect {
             return bad(format!("parameter {p} is not finite ({v})"));
         }
         match *self {
-            Effect::CoulombFriction { kinetic_v, breakaway_v, stick_velocity_m_s } => {
+            Effect::CoulombFriction { kinetic_v, breakaway_v, breakaway_charge_v_s, stick_velocity_m_s } => {
                 if kinetic_v < 0.0 || breakaway_v < kinetic_v {
                     return bad(format!(
                         "need 0 <= kinetic_v <= breakaway_v (got {kinetic_v} V, {breakaway_v} V)"
                     ));
+                }
+                if breakaway_charge_v_s < 0.0 {
+                    return bad(format!("breakaway_charge_v_s must be >= 0 (got {breakaway_charge_v_s})"));
                 }
                 if stick_velocity_m_s <= 0.0 {
                     return bad(format!("stick_velocity_m_s must be positive (got {stick_velocity_m_s})"));
@@ -350,6 +363,7 @@ const VELOCITY_WINDOW: usize = 3;
 struct Friction {
     kinetic: f64,
     breakaway: f64,
+    charge: f64,
     stick: f64,
 }
 
@@ -397,6 +411,8 @@ struct State {
     air: [f64; 4],
     /// Backlash output (measured-side position, deviation from y0, without sensor drift).
     b: f64,
+    /// Friction: dead-zone output integrated while stuck (V·s).
+    charge: f64,
 }
 
 impl Chain {
@@ -426,8 +442,13 @@ impl Chain {
                     let m = d.floor();
                     c.delay = Some((m as usize, d - m));
                 }
-                Effect::CoulombFriction { kinetic_v, breakaway_v, stick_velocity_m_s } => {
-                    c.friction = Some(Friction { kinetic: kinetic_v, breakaway: breakaway_v, stick: stick_velocity_m_s });
+                Effect::CoulombFriction { kinetic_v, breakaway_v, breakaway_charge_v_s, stick_velocity_m_s } => {
+                    c.friction = Some(Friction {
+                        kinetic: kinetic_v,
+                        breakaway: breakaway_v,
+                        charge: breakaway_charge_v_s,
+                        stick: stick_velocity_m_s,
+                    });
                     c.nx = c.nx.max(VELOCITY_WINDOW + 1);
                 }
                 Effect::DirectionAsymmetry { asymmetry } => c.asym = asymmetry,
@@ -489,6 +510,7 @@ impl Chain {
             lag_on: false,
             air: [0.0; 4],
             b: 0.0,
+            charge: 0.0,
         }
     }
 
@@ -501,19 +523,28 @@ impl Chain {
     fn step(&self, s: &mut State, v: f64) {
         let tau = s.t as f64 * self.ts;
         let mut c = v;
+        let mut blocked = false;
         if let Some(f) = &self.friction {
             let vel = (s.x[0] - s.x[VELOCITY_WINDOW]) / (VELOCITY_WINDOW as f64 * self.ts);
-            c = if vel.abs() > f.stick {
-                c - f.kinetic * vel.signum()
-            } else if c > f.breakaway {
-                c - f.breakaway
-            } else if c < -f.breakaway {
-                c + f.breakaway
+            if vel.abs() > f.stick {
+                c -= f.kinetic * vel.signum();
+                s.charge = 0.0;
             } else {
-                0.0
-            };
+                c = if c > f.breakaway {
+                    c - f.breakaway
+                } else if c < -f.breakaway {
+                    c + f.breakaway
+                } else {
+                    0.0
+                };
+                if f.charge > 0.0 {
+                    // Stuck: the flow builds up the breakaway pressure first.
+                    s.charge += self.m.deadzone.apply(c) * self.ts;
+                    blocked = s.charge.abs() < f.charge * (1.0 - 1e-12);
+                }
+            }
         }
-        let mut d = self.m.deadzone.apply(c);
+        let mut d = if blocked { 0.0 } else { self.m.deadzone.apply(c) };
         if self.asym != 0.0 {
             d *= if d > 0.0 { 1.0 + self.asym } else { 1.0 - self.asym };
         }

@@ -74,3 +74,5 @@ pub fn closed_loop(truth: &AugmentedModel, r: &[f64], seed: u64) -> Recording {
 pub fn truth(effects: Vec<Effect>) -> AugmentedModel {
     AugmentedModel::new(truth_base(), TS, effects).unwrap()
 }
+
+pub mod rig;

@@ -1,10 +1,98 @@
-//! `epa diagnose` (see DESIGN.md §6).
+//! `epa diagnose --model M --recording R --out DIR` (DESIGN.md §7): find the physics the model
+//! misses, write DIR/diagnosis.json, DIR/augmented_model.json and DIR/report.html, and print a
+//! plain-language summary. Blind: it reads only the model file and the recording.
 
-use crate::cli::{not_yet, CliResult};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use anyhow::anyhow;
+use epa::diagnose::{diagnose, write_outputs, DiagnoseError, Options};
+use epa::model::ModelFile;
+use epa::recording::Recording;
+
+use crate::cli::{CliError, CliResult};
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Model file (model.json, as written by `epa identify`).
+    #[arg(long)]
+    model: PathBuf,
+    /// Recording CSV (time,[r,]u,y) that disagrees with the model.
+    #[arg(long)]
+    recording: PathBuf,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Seed of the fitting (same seed, same diagnosis).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Candidate effects to try, comma-separated (default: all of DESIGN.md §7).
+    #[arg(long, value_delimiter = ',')]
+    candidates: Vec<String>,
+    /// Short (localisation) prediction horizon, s.
+    #[arg(long, default_value_t = 0.1)]
+    short_horizon: f64,
+    /// Long (fitting and judging) prediction horizon, s.
+    #[arg(long, default_value_t = 0.5)]
+    horizon: f64,
+    /// Supply pressure in Pa, if known: reports a gain drift also in Pa/s.
+    #[arg(long)]
+    supply_pressure: Option<f64>,
+    /// Print diagnosis.json to stdout instead of the summary.
+    #[arg(long)]
+    json: bool,
+}
 
-pub fn run(_args: Args) -> CliResult {
-    not_yet("diagnose")
+pub fn run(a: Args) -> CliResult {
+    let model = ModelFile::load(&a.model).map_err(CliError::input)?;
+    let rec = Recording::read_csv(&a.recording).map_err(CliError::input)?;
+    for (name, v) in [("--short-horizon", a.short_horizon), ("--horizon", a.horizon)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(CliError::input(anyhow!("{name} must be a positive number of seconds (got {v})")));
+        }
+    }
+    if let Some(p) = a.supply_pressure {
+        if !(p.is_finite() && p > 0.0) {
+            return Err(CliError::input(anyhow!("--supply-pressure must be a positive pressure in Pa (got {p})")));
+        }
+    }
+    let opts = Options {
+        short_horizon_s: a.short_horizon,
+        long_horizon_s: a.horizon.max(a.short_horizon),
+        candidates: a.candidates.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
+        seed: a.seed,
+        supply_pressure_pa: a.supply_pressure,
+        ..Options::default()
+    };
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.enable_steady_tick(std::time::Duration::from_millis(120));
+        b
+    });
+    let progress = |msg: &str| {
+        if let Some(b) = &bar {
+            b.set_message(msg.to_string());
+        }
+    };
+    let file = a.recording.display().to_string();
+    let outcome = diagnose(&model, &rec, &opts, &progress).map_err(|e| match e {
+        DiagnoseError::Input(m) => CliError::input(anyhow!("{file}: {m}")),
+        DiagnoseError::Model(m) => CliError::input(anyhow!("{}: {m}", a.model.display())),
+    });
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let outcome = outcome?;
+    let d = write_outputs(&outcome, &a.out).map_err(CliError::failure)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&d).map_err(CliError::failure)?);
+    } else {
+        print!("{}", d.summary);
+        println!(
+            "Wrote {0}/diagnosis.json, {0}/{1} and {0}/report.html.",
+            a.out.display(),
+            d.augmented_model
+        );
+    }
+    Ok(())
 }

@@ -1,0 +1,121 @@
+//! `epa diagnose` through the binary: a real run on a synthetic recording with a concealed dead
+//! time, and bad input (exit code 2 with a message naming the problem).
+
+mod diagnose_support;
+
+use std::path::Path;
+use std::process::Command;
+
+use diagnose_support as s;
+use epa::model::augmented::{self, Effect};
+use epa::model::ModelFile;
+
+fn epa() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_epa"))
+}
+
+fn write_case(dir: &Path, effects: Vec<Effect>, seconds: f64) -> (std::path::PathBuf, std::path::PathBuf) {
+    let truth = s::truth(effects);
+    let r = s::step_reference(3, seconds, 2.0);
+    let rec = s::closed_loop(&truth, &r, 3);
+    let m = dir.join("model.json");
+    let c = dir.join("rec.csv");
+    ModelFile::new(&s::truth_base(), s::TS).save(&m).unwrap();
+    rec.write_csv(&c).unwrap();
+    (m, c)
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let o = epa().args(args).output().expect("run epa");
+    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into(), String::from_utf8_lossy(&o.stderr).into())
+}
+
+#[test]
+fn diagnoses_a_dead_time_and_writes_the_contract_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let (m, c) = write_case(dir.path(), vec![Effect::DeadTime { delay_s: 0.04 }], 24.0);
+    let out = dir.path().join("diag");
+    let (code, stdout, stderr) =
+        run(&["diagnose", "--model", m.to_str().unwrap(), "--recording", c.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
+    assert!(stdout.contains("dead time of about 40 ms"), "{stdout}");
+    let d: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("diagnosis.json")).unwrap()).unwrap();
+    let f = &d["findings"][0];
+    assert_eq!(f["effect"], "dead_time");
+    let delay = f["parameters"][0]["value"].as_f64().unwrap();
+    assert!((delay - 0.04).abs() < 0.005, "{delay}");
+    assert_eq!(f["parameters"][0]["unit"], "s");
+    assert!(!f["evidence"]["text"].as_array().unwrap().is_empty());
+    // Held-out fit improves (standard 0.5 s-ahead predictor).
+    let before = f["fit_before"][1]["nrmse_fit_pct"].as_f64().unwrap();
+    let after = f["fit_after"][1]["nrmse_fit_pct"].as_f64().unwrap();
+    assert!(after > before, "{before} -> {after}");
+    assert!(d["rejected"].as_array().unwrap().iter().all(|r| r["effect"] != "dead_time"));
+    // The augmented model is a model file the simulator accepts, with the effect in it.
+    let am = ModelFile::load(&out.join(d["augmented_model"].as_str().unwrap())).unwrap();
+    assert_eq!(am.effects[0]["effect"], "dead_time");
+    let rec = epa::recording::Recording::read_csv(&c).unwrap();
+    let p = augmented::predict(&am, &rec.u, &rec.y, Some(50)).unwrap();
+    assert_eq!(p.len(), rec.len());
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<svg") && html.contains("dead_time"));
+}
+
+#[test]
+fn bad_input_exits_with_code_2_and_names_the_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let (m, c) = write_case(dir.path(), vec![], 12.0);
+    let out = dir.path().join("o");
+    let args = |model: &Path, rec: &Path| -> Vec<String> {
+        ["diagnose", "--model", model.to_str().unwrap(), "--recording", rec.to_str().unwrap(), "--out", out.to_str().unwrap()]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    };
+    let check = |a: Vec<String>, needle: &str| {
+        let a: Vec<&str> = a.iter().map(|s| s.as_str()).collect();
+        let (code, _, stderr) = run(&a);
+        assert_eq!(code, 2, "{needle}: {stderr}");
+        assert!(stderr.contains(needle), "expected `{needle}` in: {stderr}");
+    };
+    // Wrong columns.
+    let bad = dir.path().join("cols.csv");
+    std::fs::write(&bad, std::fs::read_to_string(&c).unwrap().replacen("time,r,u,y", "time,r,volts,y", 1)).unwrap();
+    check(args(&m, &bad), "missing column(s) u");
+    // NaN.
+    let text = std::fs::read_to_string(&c).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut cells: Vec<String> = lines[10].split(',').map(String::from).collect();
+    cells[3] = "NaN".into();
+    lines[10] = cells.join(",");
+    let nan = dir.path().join("nan.csv");
+    std::fs::write(&nan, lines.join("\n") + "\n").unwrap();
+    check(args(&m, &nan), "line 11");
+    // Too short to judge (valid CSV, 3 s).
+    let short = dir.path().join("short.csv");
+    std::fs::write(&short, text.lines().take(301).collect::<Vec<_>>().join("\n") + "\n").unwrap();
+    check(args(&m, &short), "too short to judge");
+    // A model file of another version.
+    let v2 = dir.path().join("v2.json");
+    std::fs::write(&v2, std::fs::read_to_string(&m).unwrap().replace("\"version\": 1", "\"version\": 2")).unwrap();
+    check(args(&v2, &c), "version 2");
+    // A model sampled at another rate.
+    let mut mf = ModelFile::load(&m).unwrap();
+    mf.ts = 0.005;
+    let ts = dir.path().join("ts.json");
+    mf.save(&ts).unwrap();
+    check(args(&ts, &c), "sampled at");
+    // A recording that never moves.
+    let still: String = std::iter::once("time,u,y".to_string())
+        .chain((0..1500).map(|k| format!("{},{},{}", k as f64 * 0.01, 0.1, 0.2)))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let still_p = dir.path().join("still.csv");
+    std::fs::write(&still_p, still + "\n").unwrap();
+    check(args(&m, &still_p), "hardly moves");
+    // An unknown candidate, a missing file.
+    let mut a = args(&m, &c);
+    a.extend(["--candidates".to_string(), "warp_drive".to_string()]);
+    check(a, "unknown effect `warp_drive`");
+    check(args(&dir.path().join("nope.json"), &c), "nope.json");
+}

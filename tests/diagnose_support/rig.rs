@@ -1,0 +1,75 @@
+//! The proof pipeline on the physics rig, as a user would run it: record an identification
+//! experiment from the rig (effect present), identify the plain Hammerstein model, design the
+//! controller from it, record a closed-loop step test, and diagnose that.
+
+use epa::control::{closed_loop, Controller, ControllerSpec, PoleSpec};
+use epa::diagnose::{diagnose, Options, Outcome};
+use epa::ident::{identify, record_closed_loop, Excitation, IdentConfig, PositionHold};
+use epa::model::ModelFile;
+use epa::recording::Recording;
+use epa::rig::{Effects, Rig, RigConfig};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+pub const IDENT_S: f64 = 40.0;
+pub const STEPS_S: f64 = 36.0;
+
+/// Step levels inside [0.08, 0.42] m of the 0.5 m stroke, both directions, held `hold` s.
+pub fn steps(seed: u64, ts: f64, duration: f64, hold: f64) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(7919) ^ 0xabc);
+    let n = (duration / ts).round() as usize;
+    let per = (hold / ts).round() as usize;
+    let mut level: f64 = 0.25;
+    let mut r = Vec::with_capacity(n);
+    for k in 0..n {
+        if k % per == 0 && k > 0 {
+            let mag = rng.gen_range(0.03..0.12);
+            let up = if level > 0.34 { false } else if level < 0.16 { true } else { rng.gen_bool(0.5) };
+            level += if up { mag } else { -mag };
+        }
+        r.push(level);
+    }
+    r
+}
+
+/// Identification settings of the proofs: third-order ARX, so the model holds the rig's air-spring
+/// resonance (the second-order default cannot, and diagnosis then rightly reports it as missing
+/// air compressibility on every recording).
+pub fn ident_config() -> IdentConfig {
+    let env = |k: &str, d: usize| std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
+    IdentConfig { na: env("EPA_NA", 3), nb: env("EPA_NB", 3), ..IdentConfig::default() }
+}
+
+/// The step-test controller: FFIDZ with gentle poles (ζ = 1, ωn = 12 rad/s), which closes a calm
+/// loop on the rig (the default fast pair chatters against the air spring).
+pub fn step_controller(cfg: &RigConfig) -> ControllerSpec {
+    ControllerSpec { u_max: cfg.u_max, poles: PoleSpec { zeta: 1.0, wn: 12.0 }, ..ControllerSpec::default() }
+}
+
+pub struct Case {
+    pub model: ModelFile,
+    pub steps: Recording,
+}
+
+/// Identification recording + identification + closed-loop step test, all with `effects` on.
+pub fn record(cfg: &RigConfig, effects: &Effects, seed: u64) -> Case {
+    let n = (IDENT_S / cfg.ts).round() as usize;
+    let mut rig = Rig::new(cfg, effects, seed).expect("rig");
+    let hold = PositionHold { u_max: cfg.u_max, y_ref: 0.5 * cfg.stroke_m, ..PositionHold::default() };
+    rig.set_position(hold.y_ref).unwrap();
+    let excitation = Excitation::rich(seed).samples(n, cfg.ts).unwrap();
+    let ident_rec = record_closed_loop(&mut rig, &excitation, &hold);
+    let id = identify(&ident_rec, &ident_config()).expect("identification");
+    let model = id.model_file("virtual rig");
+    let spec = step_controller(cfg);
+    let mut ctrl = Controller::new(&model.hammerstein(), &spec, model.ts).expect("controller");
+    let r = steps(seed, cfg.ts, STEPS_S, 2.0);
+    let mut rig = Rig::new(cfg, effects, seed + 1000).expect("rig");
+    rig.set_position(r[0]).unwrap();
+    let steps = closed_loop(&mut rig, &mut ctrl, &r);
+    Case { model, steps }
+}
+
+pub fn run(case: &Case, seed: u64) -> Outcome {
+    diagnose(&case.model, &case.steps, &Options { seed, ..Default::default() }, &|_| {}).expect("diagnosis")
+}
