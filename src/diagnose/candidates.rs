@@ -3,6 +3,9 @@
 
 use crate::model::augmented::Effect;
 
+/// Smallest extra dead time (in samples) the dead-time candidate may have.
+pub const MIN_DEAD_TIME_SAMPLES: f64 = 2.0;
+
 /// What the bounds are derived from: the recording and the model, never a rig configuration.
 #[derive(Clone, Debug)]
 pub struct Context {
@@ -78,9 +81,9 @@ pub fn library(ctx: &Context) -> Vec<Candidate> {
             name: "dead_time",
             params: vec![p("delay_s", "s", 0.0, 0.15)],
             neutral: vec![0.0],
-            // Below one sample a "delay" is an input filter (valve spool dynamics) that the ARX's
-            // B taps already model: it counts as none.
-            build: |x, c| Effect::DeadTime { delay_s: if x[0] < c.ts { 0.0 } else { x[0] } },
+            // Below two samples a "delay" is not told apart from the valve's own dynamics (spool
+            // lag, pressure build-up) that the ARX's B taps model approximately: it counts as none.
+            build: |x, c| Effect::DeadTime { delay_s: if x[0] < MIN_DEAD_TIME_SAMPLES * c.ts { 0.0 } else { x[0] } },
         },
         Candidate {
             name: "coulomb_friction",

@@ -63,6 +63,11 @@ pub struct Options {
     pub seed: u64,
     /// Supply pressure in Pa, if the user knows it: converts a gain drift into Pa/s.
     pub supply_pressure_pa: Option<f64>,
+    /// Allow re-fitting the ARX by least squares with each candidate's effect in place, when the
+    /// re-fitted plain model predicts the fit blocks better than the given one. Off by default:
+    /// one-step least squares on a closed-loop step test is rarely the better k-step predictor, and
+    /// it can absorb part of an effect (an end stop) into the ARX.
+    pub refit_arx: bool,
 }
 
 impl Default for Options {
@@ -74,6 +79,7 @@ impl Default for Options {
             thresholds: Thresholds::default(),
             seed: 1,
             supply_pressure_pa: None,
+            refit_arx: false,
         }
     }
 }
@@ -157,6 +163,9 @@ pub struct Localisation {
 #[derive(Clone, Debug, Serialize)]
 pub struct Criterion {
     pub description: String,
+    /// Whether the ARX was re-fitted by least squares (with each candidate's effect in place),
+    /// because the re-fitted model already predicts this recording better than the given one.
+    pub arx_refit: bool,
     pub thresholds: Thresholds,
     pub fit_horizon_s: f64,
     pub split: String,
@@ -249,7 +258,8 @@ pub fn diagnose(
     let start = given.base.arx.na().max(given.base.arx.input_memory()) + 3 + k_long + SMOOTHING_HALF_WIDTH + 20;
     let is_val = |t: usize| (t / block) % 3 == 1;
     let stride = (k_long / 6).max(1);
-    let fit_idx: Vec<usize> = (start..n).filter(|&t| !is_val(t)).step_by(stride).collect();
+    let fit_rows: Vec<usize> = (start..n).filter(|&t| !is_val(t)).collect();
+    let fit_idx: Vec<usize> = fit_rows.iter().copied().step_by(stride).collect();
     let val_idx: Vec<usize> = (start..n).filter(|&t| is_val(t)).collect();
     let all_idx: Vec<usize> = (start..n).collect();
     if val_idx.len() < 2 * k_long || fit_idx.is_empty() {
@@ -274,7 +284,7 @@ pub fn diagnose(
         library(&ctx).into_iter().filter(|c| wanted.contains(&c.name) && !present.contains(&c.name)).collect();
 
     let lag = SMOOTHING_HALF_WIDTH;
-    let problem = Problem {
+    let mut problem = Problem {
         u,
         y,
         y_obs: signals::savgol(y, lag),
@@ -283,16 +293,23 @@ pub fn diagnose(
         base: given.base.clone(),
         k: k_long,
         fit_idx,
+        fit_rows,
         val_idx: val_idx.clone(),
         ctx: ctx.clone(),
         seed: opts.seed,
         initial: given.effects.clone(),
+        refit: false,
     };
+    if opts.refit_arx {
+        progress("checking the model's parameters on this recording");
+        problem.choose_refit();
+    }
+    let refit = problem.refit;
 
     // 1. Locate, on the model as given.
     progress("locating the residual");
-    let given_stage = Stage::plain(given.effects.clone(), 1.0);
-    let gm = problem.stage_model(&given_stage);
+    let given_stage = Stage::given(given.base.clone(), given.effects.clone());
+    let gm = given.clone();
     let pred = |m: &AugmentedModel, k: usize| m.predict(u, y, k);
     let res = |p: &[f64]| -> Vec<f64> { y.iter().zip(p).map(|(a, b)| a - b).collect() };
     let e_short = res(&pred(&gm, k_short));
@@ -402,11 +419,19 @@ pub fn diagnose(
                  error on the fit blocks; it is judged on the validation blocks against the stage before it: \
                  ΔBIC = n_eff·ln(SSE_before/SSE_after) − p·ln(n_eff), n_eff = validation samples / integrated \
                  autocorrelation time of the residual, p = the effect's fitted parameters. A finding needs \
-                 ΔBIC ≥ {} and a residual RMS reduction ≥ {:.0} %; greedy forward selection.",
+                 ΔBIC ≥ {} and a residual RMS reduction ≥ {:.0} %; greedy forward selection, earlier effects re-fitted \
+                 jointly with each new candidate.{}",
                 k_long as f64 * ts,
                 opts.thresholds.min_delta_bic,
-                100.0 * opts.thresholds.min_rel_improvement
+                100.0 * opts.thresholds.min_rel_improvement,
+                if refit {
+                    " The given ARX predicts this recording worse than one re-fitted by least squares on the fit \
+                     blocks, so every stage (null included) re-fits the ARX with its effects in place."
+                } else {
+                    ""
+                }
             ),
+            arx_refit: refit,
             thresholds: opts.thresholds,
             fit_horizon_s: k_long as f64 * ts,
             split: format!("blocks of {block_s:.2} s, every third block held out for validation"),

@@ -50,12 +50,17 @@ pub struct Problem<'a> {
     pub k: usize,
     /// Fit-segment samples (sub-sampled: neighbouring k-step residuals are nearly equal).
     pub fit_idx: Vec<usize>,
+    /// All fit-segment samples (the rows of the ARX re-fit).
+    pub fit_rows: Vec<usize>,
     /// Validation-segment samples (all).
     pub val_idx: Vec<usize>,
     pub ctx: Context,
     pub seed: u64,
     /// Effects the given model already has (kept; not candidates again).
     pub initial: Vec<Effect>,
+    /// Re-fit the ARX by least squares on the fit blocks for every candidate (with the effect in
+    /// place) instead of keeping the given ARX; decided by [`Problem::choose_refit`].
+    pub refit: bool,
 }
 
 /// Split a flat parameter vector back into the fitted effects' vectors.
@@ -84,25 +89,84 @@ pub struct Stage {
     pub gain: f64,
     /// The effects found so far, as (candidate, parameter vector); `effects` = initial ++ these.
     pub fitted: Vec<(Candidate, Vec<f64>)>,
+    /// A fixed Hammerstein part (the model as given), overriding the re-fit.
+    pub fixed_base: Option<Hammerstein>,
 }
 
 impl Stage {
     pub fn plain(effects: Vec<Effect>, gain: f64) -> Self {
-        Stage { effects, gain, fitted: vec![] }
+        Stage { effects, gain, fitted: vec![], fixed_base: None }
+    }
+
+    /// The model exactly as given (no re-fit, gain 1).
+    pub fn given(base: Hammerstein, effects: Vec<Effect>) -> Self {
+        Stage { effects, gain: 1.0, fitted: vec![], fixed_base: Some(base) }
     }
 }
 
 impl Problem<'_> {
-    /// The augmented model of a stage (gain applied to B). Bounds keep effects valid, so no
+    /// The Hammerstein part for `effects`: the given model, or with `refit` its ARX re-fitted by
+    /// least squares on the fit blocks with the effects in place (separable: the effect's few
+    /// parameters by PSO, the ARX in closed form). Falls back to the given ARX if the regression is
+    /// degenerate.
+    pub fn base_for(&self, effects: &[Effect]) -> Hammerstein {
+        if !self.refit {
+            return self.base.clone();
+        }
+        let probe = AugmentedModel { base: self.base.clone(), ts: self.ts, effects: effects.to_vec() };
+        let (x, ud) = probe.arx_data(self.u, self.y);
+        let arx = &self.base.arx;
+        let (na, nb, nk) = (arx.na(), arx.nb(), arx.nk);
+        let start = na.max(nk + nb - 1);
+        let rows: Vec<usize> = self.fit_rows.iter().copied().filter(|&t| t >= start).collect();
+        if rows.len() < 4 * (na + nb) {
+            return self.base.clone();
+        }
+        let phi = nalgebra::DMatrix::from_fn(rows.len(), na + nb, |r, j| {
+            let t = rows[r];
+            if j < na { -x[t - 1 - j] } else { ud[t - nk - (j - na)] }
+        });
+        let target = nalgebra::DVector::from_iterator(rows.len(), rows.iter().map(|&t| x[t]));
+        match crate::ident::lstsq(&phi, &target) {
+            Ok(theta) if theta.iter().all(|v| v.is_finite()) => {
+                let mut m = self.base.clone();
+                m.arx.a = theta.iter().take(na).copied().collect();
+                m.arx.b = theta.iter().skip(na).copied().collect();
+                if m.arx.validate().is_ok() { m } else { self.base.clone() }
+            }
+            _ => self.base.clone(),
+        }
+    }
+
+    /// The augmented model on `base` (gain applied to B). Bounds keep effects valid, so no
     /// validation here: this runs inside the optimiser.
-    pub fn model(&self, gain: f64, effects: &[Effect]) -> AugmentedModel {
-        let mut base = self.base.clone();
+    pub fn model_on(&self, base: &Hammerstein, gain: f64, effects: &[Effect]) -> AugmentedModel {
+        let mut base = base.clone();
         base.arx.b.iter_mut().for_each(|b| *b *= gain);
         AugmentedModel { base, ts: self.ts, effects: effects.to_vec() }
     }
 
+    /// The augmented model of `effects` with `gain` on the base they imply.
+    pub fn model(&self, gain: f64, effects: &[Effect]) -> AugmentedModel {
+        self.model_on(&self.base_for(effects), gain, effects)
+    }
+
     pub fn stage_model(&self, s: &Stage) -> AugmentedModel {
-        self.model(s.gain, &s.effects)
+        match &s.fixed_base {
+            Some(b) => self.model_on(b, s.gain, &s.effects),
+            None => self.model(s.gain, &s.effects),
+        }
+    }
+
+    /// Whether to re-fit the ARX for every candidate: yes when the re-fitted model (no effect)
+    /// predicts the fit blocks better than the given one (the model's parameters are off for this
+    /// recording; then an effect must beat the re-fitted model, not a stale one).
+    pub fn choose_refit(&mut self) {
+        self.refit = false;
+        let (_, keep) = self.best_gain(&self.initial.clone(), 1.0, &self.fit_idx);
+        self.refit = true;
+        let (_, refit) = self.best_gain(&self.initial.clone(), 1.0, &self.fit_idx);
+        self.refit = refit < keep;
     }
 
     /// The criterion's prediction at `idx` (see `y_obs`).
@@ -120,9 +184,10 @@ impl Problem<'_> {
     /// is affine in the gain when the effects act on the input side (exactly) and nearly so otherwise:
     /// two predictions give the least-squares gain in closed form, a third the honest SSE there.
     pub fn best_gain(&self, effects: &[Effect], g0: f64, idx: &[usize]) -> (f64, f64) {
+        let base = self.base_for(effects);
         let h = 0.05 * g0;
-        let ya = self.predict_at(&self.model(g0, effects), idx);
-        let yb = self.predict_at(&self.model(g0 + h, effects), idx);
+        let ya = self.predict_at(&self.model_on(&base, g0, effects), idx);
+        let yb = self.predict_at(&self.model_on(&base, g0 + h, effects), idx);
         let (mut num, mut den) = (0.0, 0.0);
         for ((&i, a), b) in idx.iter().zip(&ya).zip(&yb) {
             let d = b - a;
@@ -136,7 +201,7 @@ impl Problem<'_> {
             let t = (g - g0) / h;
             idx.iter().zip(&ya).zip(&yb).map(|((&i, a), b)| (self.y[i] - a - t * (b - a)).powi(2)).sum()
         } else {
-            self.sse(&self.model(g, effects), idx)
+            self.sse(&self.model_on(&base, g, effects), idx)
         };
         if sse <= sse_a { (g, sse) } else { (g0, sse_a) }
     }
@@ -167,7 +232,7 @@ impl Problem<'_> {
         let fitted = unflat(&x);
         let effects = self.effects_of(&fitted);
         let (gain, _) = self.best_gain(&effects, s.gain, &self.fit_idx);
-        Stage { effects, gain, fitted }
+        Stage { effects, gain, fitted, fixed_base: None }
     }
 
     /// Re-fit the found effects jointly (coordinate polish of all their parameters, gain in closed
@@ -194,7 +259,7 @@ impl Problem<'_> {
         let fitted = unflat(&x);
         let effects = self.effects_of(&fitted);
         let (gain, _) = self.best_gain(&effects, s.gain, &self.fit_idx);
-        Stage { effects, gain, fitted }
+        Stage { effects, gain, fitted, fixed_base: None }
     }
 }
 
@@ -230,7 +295,7 @@ pub struct Round {
 fn pso_config(dims: usize, seed: u64) -> PsoConfig {
     // Small swarms: one to three parameters, and the polish afterwards. Candidates already run in
     // parallel, so the swarm is evaluated serially.
-    PsoConfig { particles: 6 + 3 * dims, iterations: 8 + 4 * dims, seed, parallel: false, ..Default::default() }
+    PsoConfig { particles: 5 + 3 * dims, iterations: 6 + 3 * dims, seed, parallel: false, ..Default::default() }
 }
 
 fn seed_for(seed: u64, name: &str, round: usize) -> u64 {
@@ -255,7 +320,7 @@ pub fn fit_candidate(p: &Problem, stage: &Stage, c: &Candidate, round: usize) ->
     let f = |x: &[f64]| p.best_gain(&with(x), stage.gain, &p.fit_idx).1;
     let cfg = pso_config(bounds.len(), seed_for(p.seed, c.name, round));
     let mut x = minimise(&f, &bounds, &[c.neutral.clone()], &cfg).map(|r| r.best).unwrap_or_else(|_| c.neutral.clone());
-    polish(&bounds, &mut x, 10, &f);
+    polish(&bounds, &mut x, 8, &f);
     let (g, _) = p.best_gain(&with(&x), stage.gain, &p.fit_idx);
     let mut joint = stage.clone();
     joint.effects = with(&x);
@@ -375,10 +440,12 @@ mod tests {
             base,
             k: 30,
             fit_idx: (100..1500).step_by(3).collect(),
+            fit_rows: (100..1500).collect(),
             val_idx: vec![],
             ctx,
             seed: 1,
             initial: vec![],
+            refit: false,
         };
         let eff = vec![Effect::DeadTime { delay_s: 0.02 }];
         let (g, sse) = p.best_gain(&eff, 1.0, &p.fit_idx);

@@ -258,6 +258,28 @@ impl AugmentedModel {
         out
     }
 
+    /// The signals the ARX sees when the chain is driven along a recording (the observer corrected
+    /// by every measurement): `x[t]`, the piston deviation from `y[0]` behind the output-side
+    /// effects, and `ud[t]`, the processed input entering the ARX at t (after the input-side
+    /// effects). `x[t] + a_1 x[t−1] + … = b_1 ud[t−nk] + …` is the regression that re-fits the ARX
+    /// with the effects in place.
+    pub fn arx_data(&self, u: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        assert_eq!(u.len(), y.len(), "arx_data: u and y must have the same length");
+        let y0 = y.first().copied().unwrap_or(0.0);
+        let c = Chain::new(self, y0);
+        let v = c.command(u);
+        let mut s = c.rest();
+        let n = y.len();
+        let (mut x, mut ud) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for t in 0..n {
+            c.correct(&mut s, y[t]);
+            x.push(s.x[0]);
+            c.step(&mut s, v[t]);
+            ud.push(s.ud[0]);
+        }
+        (x, ud)
+    }
+
     /// The k-step-ahead prediction at the sample indices `at` only (sorted ascending); cheaper than
     /// [`predict`](Self::predict) when fitting on a subset.
     pub fn predict_at(&self, u: &[f64], y: &[f64], k: usize, at: &[usize]) -> Vec<f64> {

@@ -2,7 +2,7 @@
 //! experiment from the rig (effect present), identify the plain Hammerstein model, design the
 //! controller from it, record a closed-loop step test, and diagnose that.
 
-use epa::control::{closed_loop, Controller, ControllerSpec, PoleSpec};
+use epa::control::{closed_loop, Controller, ControllerSpec, Mode, PoleSpec};
 use epa::diagnose::{diagnose, Options, Outcome};
 use epa::ident::{identify, record_closed_loop, Excitation, IdentConfig, PositionHold};
 use epa::model::ModelFile;
@@ -36,14 +36,15 @@ pub fn steps(seed: u64, ts: f64, duration: f64, hold: f64) -> Vec<f64> {
 /// resonance (the second-order default cannot, and diagnosis then rightly reports it as missing
 /// air compressibility on every recording).
 pub fn ident_config() -> IdentConfig {
-    let env = |k: &str, d: usize| std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
-    IdentConfig { na: env("EPA_NA", 3), nb: env("EPA_NB", 3), ..IdentConfig::default() }
+    IdentConfig { na: 3, nb: 3, ..IdentConfig::default() }
 }
 
-/// The step-test controller: FFIDZ with gentle poles (ζ = 1, ωn = 12 rad/s), which closes a calm
-/// loop on the rig (the default fast pair chatters against the air spring).
+/// The step-test controller: plain pole placement (PP) with ζ = 1, ωn = 20 rad/s. PP sends no
+/// dead-zone switching, so the recording is free of the command chatter that FFIDZ/NGIDZ produce
+/// against the rig's air spring (chatter makes every recording look like it had a missing input
+/// lag); it stalls a few mm short in the dead band, which does no harm to a diagnosis.
 pub fn step_controller(cfg: &RigConfig) -> ControllerSpec {
-    ControllerSpec { u_max: cfg.u_max, poles: PoleSpec { zeta: 1.0, wn: 12.0 }, ..ControllerSpec::default() }
+    ControllerSpec { u_max: cfg.u_max, mode: Mode::Pp, poles: PoleSpec { zeta: 1.0, wn: 20.0 }, ..ControllerSpec::default() }
 }
 
 pub struct Case {

@@ -38,6 +38,10 @@ pub struct Args {
     /// Supply pressure in Pa, if known: reports a gain drift also in Pa/s.
     #[arg(long)]
     supply_pressure: Option<f64>,
+    /// Allow re-fitting the ARX by least squares with each candidate (when the re-fitted plain
+    /// model predicts this recording better than the given one).
+    #[arg(long)]
+    refit_arx: bool,
     /// Print diagnosis.json to stdout instead of the summary.
     #[arg(long)]
     json: bool,
@@ -62,6 +66,7 @@ pub fn run(a: Args) -> CliResult {
         candidates: a.candidates.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
         seed: a.seed,
         supply_pressure_pa: a.supply_pressure,
+        refit_arx: a.refit_arx,
         ..Options::default()
     };
     let bar = std::io::stderr().is_terminal().then(|| {
