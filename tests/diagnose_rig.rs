@@ -37,7 +37,8 @@ fn rig_end_stop_is_named_with_its_position() {
         .map(|seed| {
             let o = pipe::run(&pipe::record(&cfg, &effects, seed), seed);
             let Some(f) = o.diagnosis.findings.first() else {
-                return (seed, "no finding".to_string(), f64::NAN, 0.0, 0.0);
+                let r = o.diagnosis.rejected.iter().find(|r| r.effect == "end_stop").map(|r| (r.reason.clone(), r.parameters.iter().map(|p| p.value).collect::<Vec<_>>()));
+                return (seed, format!("no finding ({r:?})"), f64::NAN, 0.0, 0.0);
             };
             let y_max = f.parameters.iter().find(|p| p.name == "y_max_m").map_or(f64::NAN, |p| p.value);
             (seed, f.effect.clone(), y_max, f.fit_before[1].rms_m, f.fit_after[1].rms_m)

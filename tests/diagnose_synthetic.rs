@@ -70,13 +70,13 @@ fn each_concealed_effect_is_named_and_measured_on_three_seeds() {
             let ok = f.effect == name && (fitted - truth).abs() <= tol && a.rms_m < b.rms_m && a.nrmse_fit_pct > b.nrmse_fit_pct;
             let row = format!(
                 "{name:>22} seed {seed}: top {} {pname} = {fitted:.5} (truth {truth}, ±{tol}); 0.5 s fit {:.2} → {:.2} % \
-                 (RMS {:.3} → {:.3} mm); findings {}",
+                 (RMS {:.3} → {:.3} mm); findings {:?}",
                 f.effect,
                 b.nrmse_fit_pct,
                 a.nrmse_fit_pct,
                 b.rms_m * 1e3,
                 a.rms_m * 1e3,
-                d.findings.len()
+                d.findings.iter().map(|f| format!("{} {:.1}/{:.2}", f.effect, f.score.delta_bic, f.score.rel_improvement)).collect::<Vec<_>>()
             );
             (row, ok)
         })
@@ -123,3 +123,4 @@ fn two_effects_at_once_are_both_found() {
     assert!(d.fit_final[1].rms_m < 0.5 * d.fit_given[1].rms_m);
     eprintln!("{}", d.summary);
 }
+

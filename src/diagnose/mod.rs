@@ -257,7 +257,7 @@ pub fn diagnose(
     let block = (block_s / ts).round() as usize;
     let start = given.base.arx.na().max(given.base.arx.input_memory()) + 3 + k_long + SMOOTHING_HALF_WIDTH + 20;
     let is_val = |t: usize| (t / block) % 3 == 1;
-    let stride = (k_long / 6).max(1);
+    let stride = (k_long / 4).max(1);
     let fit_rows: Vec<usize> = (start..n).filter(|&t| !is_val(t)).collect();
     let fit_idx: Vec<usize> = fit_rows.iter().copied().step_by(stride).collect();
     let val_idx: Vec<usize> = (start..n).filter(|&t| is_val(t)).collect();
@@ -419,11 +419,12 @@ pub fn diagnose(
                  error on the fit blocks; it is judged on the validation blocks against the stage before it: \
                  ΔBIC = n_eff·ln(SSE_before/SSE_after) − p·ln(n_eff), n_eff = validation samples / integrated \
                  autocorrelation time of the residual, p = the effect's fitted parameters. A finding needs \
-                 ΔBIC ≥ {} and a residual RMS reduction ≥ {:.0} %; greedy forward selection, earlier effects re-fitted \
-                 jointly with each new candidate.{}",
+                 ΔBIC ≥ {} and a residual RMS reduction ≥ {:.0} % ({:.0} % for every later finding); greedy forward \
+                 selection, earlier effects re-fitted jointly with each new candidate.{}",
                 k_long as f64 * ts,
                 opts.thresholds.min_delta_bic,
                 100.0 * opts.thresholds.min_rel_improvement,
+                100.0 * opts.thresholds.min_rel_improvement_later,
                 if refit {
                     " The given ARX predicts this recording worse than one re-fitted by least squares on the fit \
                      blocks, so every stage (null included) re-fits the ARX with its effects in place."

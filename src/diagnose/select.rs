@@ -21,15 +21,19 @@ use crate::model::Hammerstein;
 pub struct Thresholds {
     /// Least BIC improvement on validation data (10 = "very strong" evidence, Kass & Raftery).
     pub min_delta_bic: f64,
-    /// Least relative reduction of the validation residual RMS.
+    /// Least relative reduction of the validation residual RMS, for the first finding.
     pub min_rel_improvement: f64,
+    /// The same for every later finding. Higher, because once the main effect is modelled the
+    /// residual is near the noise floor, where the criterion's own artefacts (the smoothed initial
+    /// state, optimiser scatter) are worth 10–40 % of it.
+    pub min_rel_improvement_later: f64,
     /// At most this many findings.
     pub max_findings: usize,
 }
 
 impl Default for Thresholds {
     fn default() -> Self {
-        Thresholds { min_delta_bic: 10.0, min_rel_improvement: 0.05, max_findings: 4 }
+        Thresholds { min_delta_bic: 10.0, min_rel_improvement: 0.10, min_rel_improvement_later: 0.40, max_findings: 4 }
     }
 }
 
@@ -61,6 +65,25 @@ pub struct Problem<'a> {
     /// Re-fit the ARX by least squares on the fit blocks for every candidate (with the effect in
     /// place) instead of keeping the given ARX; decided by [`Problem::choose_refit`].
     pub refit: bool,
+}
+
+/// Physical plausibility beyond the fit: an end stop must have the piston resting against it
+/// while the command pushes into it (otherwise it only clips predictions at the data's extremes).
+fn implausible(p: &Problem, e: &Effect) -> Option<String> {
+    let Effect::EndStop { y_min_m, y_max_m } = *e else { return None };
+    // Within a few noise levels, or 1 % of the travel for an elastic stop the piston presses into.
+    let tol = (3.0 * p.ctx.noise + 2e-4).max(0.01 * p.ctx.y_range());
+    let dz = &p.base.deadzone;
+    let share = |pred: &dyn Fn(usize) -> bool| (0..p.y.len()).filter(|&t| pred(t)).count() as f64 / p.y.len() as f64;
+    let at_hi = share(&|t| (p.y[t] - y_max_m).abs() <= tol && p.u[t] > dz.b_r);
+    let at_lo = share(&|t| (p.y[t] - y_min_m).abs() <= tol && p.u[t] < dz.b_l);
+    (at_hi.max(at_lo) < 0.01).then(|| {
+        format!(
+            "the piston rests against neither fitted stop while pushing into it ({:.1} % / {:.1} % of the samples)",
+            100.0 * at_lo,
+            100.0 * at_hi
+        )
+    })
 }
 
 /// Split a flat parameter vector back into the fitted effects' vectors.
@@ -185,25 +208,34 @@ impl Problem<'_> {
     /// two predictions give the least-squares gain in closed form, a third the honest SSE there.
     pub fn best_gain(&self, effects: &[Effect], g0: f64, idx: &[usize]) -> (f64, f64) {
         let base = self.base_for(effects);
-        let h = 0.05 * g0;
-        let ya = self.predict_at(&self.model_on(&base, g0, effects), idx);
-        let yb = self.predict_at(&self.model_on(&base, g0 + h, effects), idx);
-        let (mut num, mut den) = (0.0, 0.0);
-        for ((&i, a), b) in idx.iter().zip(&ya).zip(&yb) {
-            let d = b - a;
-            num += (self.y[i] - a) * d;
-            den += d * d;
-        }
-        let g = if den > 0.0 { (g0 + h * num / den).clamp(g0 / GAIN_RANGE, g0 * GAIN_RANGE) } else { g0 };
-        let sse_a: f64 = idx.iter().zip(&ya).map(|(&i, a)| (self.y[i] - a).powi(2)).sum();
-        let sse = if effects.iter().all(affine_in_gain) {
-            // Exact: the prediction at g is the affine combination of the two.
-            let t = (g - g0) / h;
-            idx.iter().zip(&ya).zip(&yb).map(|((&i, a), b)| (self.y[i] - a - t * (b - a)).powi(2)).sum()
-        } else {
-            self.sse(&self.model_on(&base, g, effects), idx)
+        let affine = effects.iter().all(affine_in_gain);
+        // One secant (Gauss-Newton) step from g: the least-squares gain if the prediction were
+        // affine in it, plus the SSE at g.
+        let step = |g: f64| {
+            let h = 0.05 * g;
+            let ya = self.predict_at(&self.model_on(&base, g, effects), idx);
+            let yb = self.predict_at(&self.model_on(&base, g + h, effects), idx);
+            let (mut num, mut den) = (0.0, 0.0);
+            for ((&i, a), b) in idx.iter().zip(&ya).zip(&yb) {
+                let d = b - a;
+                num += (self.y[i] - a) * d;
+                den += d * d;
+            }
+            let next = if den > 0.0 { (g + h * num / den).clamp(g0 / GAIN_RANGE, g0 * GAIN_RANGE) } else { g };
+            let sse_g: f64 = idx.iter().zip(&ya).map(|(&i, a)| (self.y[i] - a).powi(2)).sum();
+            let t = (next - g) / h;
+            let sse_affine: f64 = idx.iter().zip(&ya).zip(&yb).map(|((&i, a), b)| (self.y[i] - a - t * (b - a)).powi(2)).sum();
+            (next, sse_g, sse_affine)
         };
-        if sse <= sse_a { (g, sse) } else { (g0, sse_a) }
+        let (g1, sse0, sse1_affine) = step(g0);
+        if affine {
+            // Exact: the prediction at g1 is the affine combination of the two.
+            return if sse1_affine <= sse0 { (g1, sse1_affine) } else { (g0, sse0) };
+        }
+        // Depends on the motion (friction, play, stops): a second step from g1, then the best seen.
+        let (g2, sse1, _) = step(g1);
+        let sse2 = self.sse(&self.model_on(&base, g2, effects), idx);
+        [(g0, sse0), (g1, sse1), (g2, sse2)].into_iter().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap()
     }
 
     /// The model as given with only its gain re-fitted (the null hypothesis: no missing physics).
@@ -348,6 +380,18 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
     let mut left: Vec<&Candidate> = cands.iter().collect();
     while !left.is_empty() && stages.len() - 1 < th.max_findings {
         let r = rounds.len();
+        if r > 0 {
+            // The stage as well re-fitted as it can be on its own: a candidate is credited only with
+            // what the effects found so far cannot explain when re-fitted together.
+            progress("re-fitting the effects found so far jointly");
+            let again = p.refit_jointly(&stage, seed_for(p.seed, "stage", r));
+            if p.sse(&p.stage_model(&again), &p.fit_idx) < p.sse(&p.stage_model(&stage), &p.fit_idx) {
+                stage = again;
+                if let Some(last) = stages.last_mut() {
+                    *last = stage.clone();
+                }
+            }
+        }
         let base_model = p.stage_model(&stage);
         let base_val_sse = p.sse(&base_model, &p.val_idx);
         let pred = p.predict_at(&base_model, &p.val_idx);
@@ -372,15 +416,18 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
                 if delta_bic < th.min_delta_bic {
                     reasons.push(format!("ΔBIC {delta_bic:.1} < {}", th.min_delta_bic));
                 }
-                if rel_improvement < th.min_rel_improvement {
-                    reasons.push(format!(
-                        "residual RMS reduced by {:.1} % < {:.0} %",
-                        100.0 * rel_improvement,
-                        100.0 * th.min_rel_improvement
-                    ));
+                let min_rel = if r == 0 { th.min_rel_improvement } else { th.min_rel_improvement_later };
+                if rel_improvement < min_rel {
+                    reasons.push(format!("residual RMS reduced by {:.1} % < {:.0} %", 100.0 * rel_improvement, 100.0 * min_rel));
+                }
+                if let Some(why) = implausible(p, &effect) {
+                    reasons.push(why);
                 }
                 if let Err(e) = effect.validate(p.ts) {
                     reasons.push(e.to_string());
+                }
+                if effect == c.build(&c.neutral, &p.ctx) {
+                    reasons.push("fitted to no effect".into());
                 }
                 Scored {
                     name: c.name,
