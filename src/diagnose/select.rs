@@ -7,7 +7,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::candidates::{Candidate, Context};
-use super::search::{polish, pso, PsoConfig};
+use super::search::polish;
+use crate::ident::{minimise, PsoConfig};
 
 /// The ARX gain is re-fitted within this factor of the stage's gain.
 const GAIN_RANGE: f64 = 1.5;
@@ -20,15 +21,19 @@ use crate::model::Hammerstein;
 pub struct Thresholds {
     /// Least BIC improvement on validation data (10 = "very strong" evidence, Kass & Raftery).
     pub min_delta_bic: f64,
-    /// Least relative reduction of the validation residual RMS.
+    /// Least relative reduction of the validation residual RMS, for the first finding.
     pub min_rel_improvement: f64,
+    /// The same for every later finding. Higher, because once the main effect is modelled the
+    /// residual is near the noise floor, where the criterion's own artefacts (the smoothed initial
+    /// state, optimiser scatter) are worth 10–40 % of it.
+    pub min_rel_improvement_later: f64,
     /// At most this many findings.
     pub max_findings: usize,
 }
 
 impl Default for Thresholds {
     fn default() -> Self {
-        Thresholds { min_delta_bic: 10.0, min_rel_improvement: 0.05, max_findings: 4 }
+        Thresholds { min_delta_bic: 10.0, min_rel_improvement: 0.10, min_rel_improvement_later: 0.40, max_findings: 4 }
     }
 }
 
@@ -49,12 +54,55 @@ pub struct Problem<'a> {
     pub k: usize,
     /// Fit-segment samples (sub-sampled: neighbouring k-step residuals are nearly equal).
     pub fit_idx: Vec<usize>,
+    /// All fit-segment samples (the rows of the ARX re-fit).
+    pub fit_rows: Vec<usize>,
     /// Validation-segment samples (all).
     pub val_idx: Vec<usize>,
     pub ctx: Context,
     pub seed: u64,
     /// Effects the given model already has (kept; not candidates again).
     pub initial: Vec<Effect>,
+    /// Re-fit the ARX by least squares on the fit blocks for every candidate (with the effect in
+    /// place) instead of keeping the given ARX; decided by [`Problem::choose_refit`].
+    pub refit: bool,
+}
+
+/// Physical plausibility beyond the fit: an end stop must have the piston resting against it
+/// while the command pushes into it (otherwise it only clips predictions at the data's extremes).
+fn implausible(p: &Problem, e: &Effect) -> Option<String> {
+    let Effect::EndStop { y_min_m, y_max_m } = *e else { return None };
+    // Within a few noise levels, or 1 % of the travel for an elastic stop the piston presses into.
+    let tol = (3.0 * p.ctx.noise + 2e-4).max(0.01 * p.ctx.y_range());
+    let dz = &p.base.deadzone;
+    let share = |pred: &dyn Fn(usize) -> bool| (0..p.y.len()).filter(|&t| pred(t)).count() as f64 / p.y.len() as f64;
+    let at_hi = share(&|t| (p.y[t] - y_max_m).abs() <= tol && p.u[t] > dz.b_r);
+    let at_lo = share(&|t| (p.y[t] - y_min_m).abs() <= tol && p.u[t] < dz.b_l);
+    (at_hi.max(at_lo) < 0.01).then(|| {
+        format!(
+            "the piston rests against neither fitted stop while pushing into it ({:.1} % / {:.1} % of the samples)",
+            100.0 * at_lo,
+            100.0 * at_hi
+        )
+    })
+}
+
+/// Split a flat parameter vector back into the fitted effects' vectors.
+fn unflatten(fitted: &[(Candidate, Vec<f64>)], x: &[f64]) -> Vec<(Candidate, Vec<f64>)> {
+    let mut at = 0;
+    fitted
+        .iter()
+        .map(|(c, _)| {
+            let n = c.params.len();
+            at += n;
+            (c.clone(), x[at - n..at].to_vec())
+        })
+        .collect()
+}
+
+/// Whether the k-step prediction is affine in the ARX gain with this effect: true when the effect
+/// acts on the input side or adds to the output, false when it depends on the simulated motion.
+fn affine_in_gain(e: &Effect) -> bool {
+    !matches!(e, Effect::CoulombFriction { .. } | Effect::Backlash { .. } | Effect::EndStop { .. })
 }
 
 /// A model stage: the effects so far and the ARX gain factor re-fitted with them.
@@ -64,25 +112,84 @@ pub struct Stage {
     pub gain: f64,
     /// The effects found so far, as (candidate, parameter vector); `effects` = initial ++ these.
     pub fitted: Vec<(Candidate, Vec<f64>)>,
+    /// A fixed Hammerstein part (the model as given), overriding the re-fit.
+    pub fixed_base: Option<Hammerstein>,
 }
 
 impl Stage {
     pub fn plain(effects: Vec<Effect>, gain: f64) -> Self {
-        Stage { effects, gain, fitted: vec![] }
+        Stage { effects, gain, fitted: vec![], fixed_base: None }
+    }
+
+    /// The model exactly as given (no re-fit, gain 1).
+    pub fn given(base: Hammerstein, effects: Vec<Effect>) -> Self {
+        Stage { effects, gain: 1.0, fitted: vec![], fixed_base: Some(base) }
     }
 }
 
 impl Problem<'_> {
-    /// The augmented model of a stage (gain applied to B). Bounds keep effects valid, so no
+    /// The Hammerstein part for `effects`: the given model, or with `refit` its ARX re-fitted by
+    /// least squares on the fit blocks with the effects in place (separable: the effect's few
+    /// parameters by PSO, the ARX in closed form). Falls back to the given ARX if the regression is
+    /// degenerate.
+    pub fn base_for(&self, effects: &[Effect]) -> Hammerstein {
+        if !self.refit {
+            return self.base.clone();
+        }
+        let probe = AugmentedModel { base: self.base.clone(), ts: self.ts, effects: effects.to_vec() };
+        let (x, ud) = probe.arx_data(self.u, self.y);
+        let arx = &self.base.arx;
+        let (na, nb, nk) = (arx.na(), arx.nb(), arx.nk);
+        let start = na.max(nk + nb - 1);
+        let rows: Vec<usize> = self.fit_rows.iter().copied().filter(|&t| t >= start).collect();
+        if rows.len() < 4 * (na + nb) {
+            return self.base.clone();
+        }
+        let phi = nalgebra::DMatrix::from_fn(rows.len(), na + nb, |r, j| {
+            let t = rows[r];
+            if j < na { -x[t - 1 - j] } else { ud[t - nk - (j - na)] }
+        });
+        let target = nalgebra::DVector::from_iterator(rows.len(), rows.iter().map(|&t| x[t]));
+        match crate::ident::lstsq(&phi, &target) {
+            Ok(theta) if theta.iter().all(|v| v.is_finite()) => {
+                let mut m = self.base.clone();
+                m.arx.a = theta.iter().take(na).copied().collect();
+                m.arx.b = theta.iter().skip(na).copied().collect();
+                if m.arx.validate().is_ok() { m } else { self.base.clone() }
+            }
+            _ => self.base.clone(),
+        }
+    }
+
+    /// The augmented model on `base` (gain applied to B). Bounds keep effects valid, so no
     /// validation here: this runs inside the optimiser.
-    pub fn model(&self, gain: f64, effects: &[Effect]) -> AugmentedModel {
-        let mut base = self.base.clone();
+    pub fn model_on(&self, base: &Hammerstein, gain: f64, effects: &[Effect]) -> AugmentedModel {
+        let mut base = base.clone();
         base.arx.b.iter_mut().for_each(|b| *b *= gain);
         AugmentedModel { base, ts: self.ts, effects: effects.to_vec() }
     }
 
+    /// The augmented model of `effects` with `gain` on the base they imply.
+    pub fn model(&self, gain: f64, effects: &[Effect]) -> AugmentedModel {
+        self.model_on(&self.base_for(effects), gain, effects)
+    }
+
     pub fn stage_model(&self, s: &Stage) -> AugmentedModel {
-        self.model(s.gain, &s.effects)
+        match &s.fixed_base {
+            Some(b) => self.model_on(b, s.gain, &s.effects),
+            None => self.model(s.gain, &s.effects),
+        }
+    }
+
+    /// Whether to re-fit the ARX for every candidate: yes when the re-fitted model (no effect)
+    /// predicts the fit blocks better than the given one (the model's parameters are off for this
+    /// recording; then an effect must beat the re-fitted model, not a stale one).
+    pub fn choose_refit(&mut self) {
+        self.refit = false;
+        let (_, keep) = self.best_gain(&self.initial.clone(), 1.0, &self.fit_idx);
+        self.refit = true;
+        let (_, refit) = self.best_gain(&self.initial.clone(), 1.0, &self.fit_idx);
+        self.refit = refit < keep;
     }
 
     /// The criterion's prediction at `idx` (see `y_obs`).
@@ -100,19 +207,35 @@ impl Problem<'_> {
     /// is affine in the gain when the effects act on the input side (exactly) and nearly so otherwise:
     /// two predictions give the least-squares gain in closed form, a third the honest SSE there.
     pub fn best_gain(&self, effects: &[Effect], g0: f64, idx: &[usize]) -> (f64, f64) {
-        let h = 0.05 * g0;
-        let ya = self.predict_at(&self.model(g0, effects), idx);
-        let yb = self.predict_at(&self.model(g0 + h, effects), idx);
-        let (mut num, mut den) = (0.0, 0.0);
-        for ((&i, a), b) in idx.iter().zip(&ya).zip(&yb) {
-            let d = b - a;
-            num += (self.y[i] - a) * d;
-            den += d * d;
+        let base = self.base_for(effects);
+        let affine = effects.iter().all(affine_in_gain);
+        // One secant (Gauss-Newton) step from g: the least-squares gain if the prediction were
+        // affine in it, plus the SSE at g.
+        let step = |g: f64| {
+            let h = 0.05 * g;
+            let ya = self.predict_at(&self.model_on(&base, g, effects), idx);
+            let yb = self.predict_at(&self.model_on(&base, g + h, effects), idx);
+            let (mut num, mut den) = (0.0, 0.0);
+            for ((&i, a), b) in idx.iter().zip(&ya).zip(&yb) {
+                let d = b - a;
+                num += (self.y[i] - a) * d;
+                den += d * d;
+            }
+            let next = if den > 0.0 { (g + h * num / den).clamp(g0 / GAIN_RANGE, g0 * GAIN_RANGE) } else { g };
+            let sse_g: f64 = idx.iter().zip(&ya).map(|(&i, a)| (self.y[i] - a).powi(2)).sum();
+            let t = (next - g) / h;
+            let sse_affine: f64 = idx.iter().zip(&ya).zip(&yb).map(|((&i, a), b)| (self.y[i] - a - t * (b - a)).powi(2)).sum();
+            (next, sse_g, sse_affine)
+        };
+        let (g1, sse0, sse1_affine) = step(g0);
+        if affine {
+            // Exact: the prediction at g1 is the affine combination of the two.
+            return if sse1_affine <= sse0 { (g1, sse1_affine) } else { (g0, sse0) };
         }
-        let g = if den > 0.0 { (g0 + h * num / den).clamp(g0 / GAIN_RANGE, g0 * GAIN_RANGE) } else { g0 };
-        let sse_a: f64 = idx.iter().zip(&ya).map(|(&i, a)| (self.y[i] - a).powi(2)).sum();
-        let sse = self.sse(&self.model(g, effects), idx);
-        if sse <= sse_a { (g, sse) } else { (g0, sse_a) }
+        // Depends on the motion (friction, play, stops): a second step from g1, then the best seen.
+        let (g2, sse1, _) = step(g1);
+        let sse2 = self.sse(&self.model_on(&base, g2, effects), idx);
+        [(g0, sse0), (g1, sse1), (g2, sse2)].into_iter().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap()
     }
 
     /// The model as given with only its gain re-fitted (the null hypothesis: no missing physics).
@@ -125,6 +248,23 @@ impl Problem<'_> {
 
     fn effects_of(&self, fitted: &[(Candidate, Vec<f64>)]) -> Vec<Effect> {
         self.initial.iter().cloned().chain(fitted.iter().map(|(c, x)| c.build(x, &self.ctx))).collect()
+    }
+
+    /// Re-fit all found effects of `s` jointly: PSO over all their parameters (seeded with the
+    /// current values), then the coordinate polish; the gain in closed form inside. Correlated
+    /// parameters (a dead time that absorbed part of a backlash) need the joint search.
+    pub fn refit_jointly(&self, s: &Stage, seed: u64) -> Stage {
+        let bounds: Vec<(f64, f64)> = s.fitted.iter().flat_map(|(c, _)| c.params.iter().map(|q| (q.lo, q.hi))).collect();
+        let x0: Vec<f64> = s.fitted.iter().flat_map(|(_, v)| v.iter().copied()).collect();
+        let unflat = |x: &[f64]| unflatten(&s.fitted, x);
+        let f = |x: &[f64]| self.best_gain(&self.effects_of(&unflat(x)), s.gain, &self.fit_idx).1;
+        let cfg = pso_config(bounds.len(), seed);
+        let mut x = minimise(&f, &bounds, &[x0.clone()], &cfg).map(|r| r.best).unwrap_or(x0);
+        polish(&bounds, &mut x, 8, &f);
+        let fitted = unflat(&x);
+        let effects = self.effects_of(&fitted);
+        let (gain, _) = self.best_gain(&effects, s.gain, &self.fit_idx);
+        Stage { effects, gain, fitted, fixed_base: None }
     }
 
     /// Re-fit the found effects jointly (coordinate polish of all their parameters, gain in closed
@@ -151,7 +291,7 @@ impl Problem<'_> {
         let fitted = unflat(&x);
         let effects = self.effects_of(&fitted);
         let (gain, _) = self.best_gain(&effects, s.gain, &self.fit_idx);
-        Stage { effects, gain, fitted }
+        Stage { effects, gain, fitted, fixed_base: None }
     }
 }
 
@@ -159,6 +299,8 @@ impl Problem<'_> {
 #[derive(Clone, Debug)]
 pub struct Scored {
     pub name: &'static str,
+    /// The stage with this candidate (earlier effects jointly re-fitted with it).
+    pub joint: Stage,
     pub x: Vec<f64>,
     pub effect: Effect,
     pub gain: f64,
@@ -183,7 +325,9 @@ pub struct Round {
 }
 
 fn pso_config(dims: usize, seed: u64) -> PsoConfig {
-    PsoConfig { particles: 6 + 3 * dims, iterations: 8 + 4 * dims, seed, ..Default::default() }
+    // Small swarms: one to three parameters, and the polish afterwards. Candidates already run in
+    // parallel, so the swarm is evaluated serially.
+    PsoConfig { particles: 5 + 3 * dims, iterations: 6 + 3 * dims, seed, parallel: false, ..Default::default() }
 }
 
 fn seed_for(seed: u64, name: &str, round: usize) -> u64 {
@@ -195,8 +339,10 @@ fn seed_for(seed: u64, name: &str, round: usize) -> u64 {
     h ^ seed.wrapping_mul(0x9E3779B97F4A7C15) ^ (round as u64).wrapping_mul(0xD1B54A32D192ED03)
 }
 
-/// Fit one candidate on top of `stage`: PSO over its parameters, the gain in closed form inside.
-pub fn fit_candidate(p: &Problem, stage: &Stage, c: &Candidate, round: usize) -> (Vec<f64>, Effect, f64) {
+/// Fit one candidate on top of `stage`: PSO over its parameters (the gain in closed form inside),
+/// then a joint polish of its parameters with those of the effects found before, so that the pair
+/// is credited with what they explain together. Returns the joint stage and the candidate's vector.
+pub fn fit_candidate(p: &Problem, stage: &Stage, c: &Candidate, round: usize) -> (Stage, Vec<f64>) {
     let bounds: Vec<(f64, f64)> = c.params.iter().map(|s| (s.lo, s.hi)).collect();
     let with = |x: &[f64]| {
         let mut eff = stage.effects.clone();
@@ -204,11 +350,19 @@ pub fn fit_candidate(p: &Problem, stage: &Stage, c: &Candidate, round: usize) ->
         eff
     };
     let f = |x: &[f64]| p.best_gain(&with(x), stage.gain, &p.fit_idx).1;
-    let (mut x, _) = pso(&bounds, &[c.neutral.clone()], &pso_config(bounds.len(), seed_for(p.seed, c.name, round)), &f);
-    polish(&bounds, &mut x, 10, &f);
+    let cfg = pso_config(bounds.len(), seed_for(p.seed, c.name, round));
+    let mut x = minimise(&f, &bounds, &[c.neutral.clone()], &cfg).map(|r| r.best).unwrap_or_else(|_| c.neutral.clone());
+    polish(&bounds, &mut x, 8, &f);
     let (g, _) = p.best_gain(&with(&x), stage.gain, &p.fit_idx);
-    let e = c.build(&x, &p.ctx);
-    (x, e, g)
+    let mut joint = stage.clone();
+    joint.effects = with(&x);
+    joint.gain = g;
+    joint.fitted.push((c.clone(), x));
+    if joint.fitted.len() > 1 {
+        joint = p.refit_jointly(&joint, seed_for(p.seed, c.name, round + 100));
+    }
+    let x = joint.fitted.last().map(|(_, v)| v.clone()).unwrap_or_default();
+    (joint, x)
 }
 
 /// The result of forward selection: the rounds, and the stages (0 = null, i = after the i-th
@@ -226,6 +380,18 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
     let mut left: Vec<&Candidate> = cands.iter().collect();
     while !left.is_empty() && stages.len() - 1 < th.max_findings {
         let r = rounds.len();
+        if r > 0 {
+            // The stage as well re-fitted as it can be on its own: a candidate is credited only with
+            // what the effects found so far cannot explain when re-fitted together.
+            progress("re-fitting the effects found so far jointly");
+            let again = p.refit_jointly(&stage, seed_for(p.seed, "stage", r));
+            if p.sse(&p.stage_model(&again), &p.fit_idx) < p.sse(&p.stage_model(&stage), &p.fit_idx) {
+                stage = again;
+                if let Some(last) = stages.last_mut() {
+                    *last = stage.clone();
+                }
+            }
+        }
         let base_model = p.stage_model(&stage);
         let base_val_sse = p.sse(&base_model, &p.val_idx);
         let pred = p.predict_at(&base_model, &p.val_idx);
@@ -238,10 +404,10 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
             .par_iter()
             .map(|c| {
                 progress(&format!("round {}: fitting {}", r + 1, c.name));
-                let (x, effect, gain) = fit_candidate(p, &stage, c, r);
-                let mut eff = stage.effects.clone();
-                eff.push(effect.clone());
-                let val_sse = p.sse(&p.model(gain, &eff), &p.val_idx);
+                let (joint, x) = fit_candidate(p, &stage, c, r);
+                let effect = joint.effects.last().cloned().expect("candidate effect");
+                let gain = joint.gain;
+                let val_sse = p.sse(&p.stage_model(&joint), &p.val_idx);
                 let k = c.params.len();
                 let ratio = if val_sse > 0.0 { base_val_sse / val_sse } else { f64::INFINITY };
                 let delta_bic = n_eff * ratio.ln() - k as f64 * n_eff.ln();
@@ -250,18 +416,22 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
                 if delta_bic < th.min_delta_bic {
                     reasons.push(format!("ΔBIC {delta_bic:.1} < {}", th.min_delta_bic));
                 }
-                if rel_improvement < th.min_rel_improvement {
-                    reasons.push(format!(
-                        "residual RMS reduced by {:.1} % < {:.0} %",
-                        100.0 * rel_improvement,
-                        100.0 * th.min_rel_improvement
-                    ));
+                let min_rel = if r == 0 { th.min_rel_improvement } else { th.min_rel_improvement_later };
+                if rel_improvement < min_rel {
+                    reasons.push(format!("residual RMS reduced by {:.1} % < {:.0} %", 100.0 * rel_improvement, 100.0 * min_rel));
+                }
+                if let Some(why) = implausible(p, &effect) {
+                    reasons.push(why);
                 }
                 if let Err(e) = effect.validate(p.ts) {
                     reasons.push(e.to_string());
                 }
+                if effect == c.build(&c.neutral, &p.ctx) {
+                    reasons.push("fitted to no effect".into());
+                }
                 Scored {
                     name: c.name,
+                    joint,
                     x,
                     effect,
                     gain,
@@ -283,16 +453,52 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
         rounds.push(Round { base: stage.clone(), base_val_sse, n_eff, scored, accepted });
         let Some(i) = accepted else { break };
         let s = &rounds[r].scored[i];
-        let cand = left.iter().find(|c| c.name == s.name).map(|c| (*c).clone()).expect("accepted candidate");
-        let mut next = stage.clone();
-        next.effects.push(s.effect.clone());
-        next.gain = s.gain;
-        next.fitted.push((cand, s.x.clone()));
-        progress("re-fitting the effects found so far jointly");
-        stage = p.polish_stage(&next);
+        // Already jointly re-fitted inside `fit_candidate`.
+        stage = s.joint.clone();
         stages.push(stage.clone());
         let name = s.name;
         left.retain(|c| c.name != name);
     }
     Selection { rounds, stages }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnose::candidates::Context;
+    use crate::model::{Arx, DeadZone};
+
+    /// The closed-form gain of an affine case equals the gain found by a fine scan.
+    #[test]
+    fn best_gain_matches_a_scan() {
+        let base = Hammerstein::new(DeadZone::new(-0.5, 0.4, 1.0, 1.0).unwrap(), Arx::new(vec![-1.8, 0.8], vec![4e-4, 2e-4], 1).unwrap()).unwrap();
+        let u: Vec<f64> = (0..1500).map(|k| 3.0 * (0.013 * k as f64).sin() + (0.11 * k as f64).cos()).collect();
+        let mut truth = base.clone();
+        truth.arx.b.iter_mut().for_each(|b| *b *= 1.13);
+        let truth = AugmentedModel { base: truth, ts: 0.01, effects: vec![Effect::DeadTime { delay_s: 0.02 }] };
+        let y: Vec<f64> = truth.simulate(&u, 0.0).iter().enumerate().map(|(i, v)| v + 1e-4 * ((i * 37) % 11) as f64).collect();
+        let ctx = Context { ts: 0.01, duration: 15.0, u_absmax: 4.0, y_min: -0.1, y_max: 0.1, noise: 1e-5, v_rest: 0.003 };
+        let p = Problem {
+            u: &u,
+            y: &y,
+            y_obs: y.clone(),
+            lag: 0,
+            ts: 0.01,
+            base,
+            k: 30,
+            fit_idx: (100..1500).step_by(3).collect(),
+            fit_rows: (100..1500).collect(),
+            val_idx: vec![],
+            ctx,
+            seed: 1,
+            initial: vec![],
+            refit: false,
+        };
+        let eff = vec![Effect::DeadTime { delay_s: 0.02 }];
+        let (g, sse) = p.best_gain(&eff, 1.0, &p.fit_idx);
+        let scan = (0..=400).map(|i| 0.9 + i as f64 * 0.001).map(|g| (g, p.sse(&p.model(g, &eff), &p.fit_idx)));
+        let (gs, ss) = scan.min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+        assert!((g - gs).abs() < 1.5e-3 && (g - 1.13).abs() < 0.01, "{g} vs scan {gs}");
+        assert!((sse - p.sse(&p.model(g, &eff), &p.fit_idx)).abs() <= 1e-9 * sse.max(1e-300) + 1e-18 && sse <= ss * (1.0 + 1e-6));
+    }
 }

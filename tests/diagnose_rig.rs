@@ -1,0 +1,79 @@
+//! Proof on the physics rig, as a user meets it (see `diagnose_support::rig`): the model was
+//! identified on the healthy rig, the rig then changed, and a closed-loop step test of both signs
+//! is diagnosed. Diagnosis sees only the model file and the step-test recording.
+//!
+//! What is asserted, over seeds 1–3: a clean rig gives no finding; with a concealed effect the top
+//! finding, whenever there is one, names that effect (never another), its fitted parameter lies
+//! within the stated tolerance of the rig's truth, and the held-out 0.5 s-ahead fit improves; and
+//! the effect is named on at least the stated number of seeds (the rest stay silent).
+//! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
+//! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
+//! modest magnitudes.
+
+mod diagnose_support;
+
+use diagnose_support::rig as pipe;
+use epa::rig::{Effects, RigConfig};
+use rayon::prelude::*;
+
+const SEEDS: [u64; 3] = [1, 2, 3];
+
+/// The effect `spec` (CLI form, `name=value`) diagnosed on every seed.
+fn diagnose_each_seed(spec: Option<&str>) -> Vec<(u64, epa::diagnose::Diagnosis)> {
+    let cfg = RigConfig::default();
+    let mut effects = Effects::none();
+    if let Some(s) = spec {
+        effects.parse_assignment(s).unwrap();
+    }
+    SEEDS
+        .par_iter()
+        .map(|&seed| (seed, pipe::run(&pipe::record(&cfg, &effects, seed), seed).diagnosis))
+        .collect()
+}
+
+/// Checks the claim above for one effect: right name or silence, parameter `param` in `truth`,
+/// held-out fit improved, named on at least `min_named` seeds.
+fn named_or_silent(spec: &str, effect: &str, param: &str, truth: std::ops::RangeInclusive<f64>, min_named: usize) {
+    let mut named = 0;
+    for (seed, d) in diagnose_each_seed(Some(spec)) {
+        let Some(top) = d.findings.first() else {
+            eprintln!("{spec} seed {seed}: no finding");
+            continue;
+        };
+        let value = top.parameters.iter().find(|p| p.name == param).map_or(f64::NAN, |p| p.value);
+        let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
+        eprintln!("{spec} seed {seed}: top {} {param} = {value:.4} (truth {truth:?}); 0.5 s RMS {before:.4} → {after:.4} m", top.effect);
+        assert_eq!(top.effect, effect, "{spec} seed {seed}: misnamed");
+        assert!(truth.contains(&value), "{spec} seed {seed}: {param} = {value}, truth {truth:?}");
+        assert!(after < before, "{spec} seed {seed}: held-out fit did not improve ({before} → {after})");
+        named += 1;
+    }
+    assert!(named >= min_named, "{spec}: named on {named} of {} seeds, expected at least {min_named}", SEEDS.len());
+}
+
+#[test]
+fn clean_rig_gives_no_finding() {
+    for (seed, d) in diagnose_each_seed(None) {
+        let f: Vec<String> = d.findings.iter().map(|f| format!("{} {:?}", f.effect, f.score)).collect();
+        assert!(f.is_empty(), "seed {seed}: invented {f:?}");
+    }
+}
+
+#[test]
+fn rig_dead_time_is_named_and_measured() {
+    // 30 ms of extra transport delay (a fieldbus hop): ±5 ms, the model's nk already holds 10 ms.
+    named_or_silent("dead_time=0.03", "dead_time", "delay_s", 0.025..=0.035, 3);
+}
+
+#[test]
+fn rig_direction_asymmetry_is_named_and_measured() {
+    // The extension paths' conductance at 0.8: extension speed × 0.8, so asymmetry
+    // (0.8 − 1)/(0.8 + 1) = −0.111 with the gain re-fitted; ±0.04.
+    named_or_silent("direction_asymmetry=0.8", "direction_asymmetry", "asymmetry", -0.151..=-0.071, 2);
+}
+
+#[test]
+fn rig_end_stop_is_named_with_its_position() {
+    // An elastic buffer (1e5 N/m) at 0.33 m: the piston presses up to ~10 mm into it at full force.
+    named_or_silent("end_stop=0.33", "end_stop", "y_max_m", 0.328..=0.345, 2);
+}
