@@ -52,3 +52,73 @@ fn ffidz_sweep_no_overshoot_below_the_heaviest_load_and_times_grow_with_distance
         }
     }
 }
+
+/// Spearman rank correlation with average ranks for ties (a trend measure that ignores scale).
+fn spearman(x: &[f64], y: &[f64]) -> f64 {
+    fn ranks(v: &[f64]) -> Vec<f64> {
+        let mut idx: Vec<usize> = (0..v.len()).collect();
+        idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+        let mut r = vec![0.0; v.len()];
+        let mut i = 0;
+        while i < idx.len() {
+            let mut j = i;
+            while j + 1 < idx.len() && v[idx[j + 1]] == v[idx[i]] {
+                j += 1;
+            }
+            for &k in &idx[i..=j] {
+                r[k] = (i + j) as f64 / 2.0;
+            }
+            i = j + 1;
+        }
+        r
+    }
+    let (rx, ry) = (ranks(x), ranks(y));
+    let n = x.len() as f64;
+    let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
+    let sxy: f64 = rx.iter().zip(&ry).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = rx.iter().map(|a| (a - mx).powi(2)).sum();
+    let syy: f64 = ry.iter().map(|b| (b - my).powi(2)).sum();
+    sxy / (sxx * syy).sqrt()
+}
+
+#[test]
+fn spearman_reference_values() {
+    // Hand-computed: monotone → ±1; ranks (1,2,3,4,5) vs (2,1,4,3,5): 1 − 6·4/(5·24) = 0.8.
+    approx::assert_relative_eq!(spearman(&[1.0, 2.0, 3.0], &[10.0, 20.0, 90.0]), 1.0, epsilon = 1e-12);
+    approx::assert_relative_eq!(spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]), -1.0, epsilon = 1e-12);
+    approx::assert_relative_eq!(spearman(&[1.0, 2.0, 3.0, 4.0, 5.0], &[2.0, 1.0, 4.0, 3.0, 5.0]), 0.8, epsilon = 1e-12);
+}
+
+/// The paper's load trend where its own tables show it: settling time grows with the load at 100 mm
+/// and 200 mm (the paper's Spearman ρ(load, settling) = 0.89 and 0.82 there) and the rise time at
+/// 200 mm (ρ = 0.97); at 25 and 50 mm the paper itself reports faster or no trend.
+///
+/// Ignored: the default design does not reproduce it (ρ ≈ −0.4 for rise, ≈ −0.1 for settling,
+/// seeds 1–4), and no (ζ, ωn, lc, e_se) tried does so while keeping the checks above (see README,
+/// "Against the paper"). Run with `cargo test --test experiment_paper -- --ignored` when tuning.
+#[test]
+#[ignore = "open: the default design does not reproduce the paper's load trend (README, Against the paper)"]
+fn ffidz_transient_times_grow_with_load_at_the_long_distances() {
+    let loads = epa::experiment::paper::LOADS_KG;
+    for seed in 1..=4 {
+        let res = experiment(seed);
+        let at = |d_mm: f64, f: &dyn Fn(&epa::control::StepMetrics) -> f64| -> Vec<f64> {
+            loads
+                .iter()
+                .map(|&l| {
+                    let run = res.sweep.iter().find(|r| r.load_kg == l && (r.distance_m * 1e3 - d_mm).abs() < 1e-6).expect("swept");
+                    f(&run.metrics)
+                })
+                .collect()
+        };
+        for d_mm in [100.0, 200.0] {
+            let settling = at(d_mm, &|m| m.settling_s);
+            let rho = spearman(&loads, &settling);
+            println!("seed {seed}, {d_mm} mm: settling {settling:.2?} s, rho {rho:.2}");
+            assert!(settling[4] > settling[0] && rho >= 0.6, "seed {seed}, {d_mm} mm: settling not growing with load: {settling:.2?} (rho {rho:.2})");
+        }
+        let rise = at(200.0, &|m| m.rise_s);
+        let rho = spearman(&loads, &rise);
+        assert!(rise[4] > rise[0] && rho >= 0.6, "seed {seed}, 200 mm: rise not growing with load: {rise:.2?} (rho {rho:.2})");
+    }
+}
