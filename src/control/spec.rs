@@ -115,6 +115,9 @@ pub const DEFAULT_ZETA: f64 = 2.0;
 /// plain PP already stalls within ≈ 0.2 mm of the target, and the three controllers' steady-state
 /// errors drown in the sensor noise; at ωn = 10 the dead-zone matters as on the paper's rig
 /// (PP 1–3 mm, NGIDZ ≈ 1–1.7 mm, FFIDZ ≈ 0.1–0.4 mm), with FFIDZ < NGIDZ < PP on every seed tried.
+/// The price: this loop is well below the rig's pneumatic resonance (≈ 22 rad/s at 8.2 kg), so it
+/// hides the load and does not show the paper's load trend; faster designs see the load but then a
+/// heavier load is less damped (faster rise, overshoot below 23.5 kg). README, "Against the paper".
 pub const DEFAULT_WN: f64 = 10.0;
 /// Default FFIDZ chattering limiter: in the band FFIDZ leaves a residual dead band of
 /// (b − lc·b̂)/(1 + lc/m) in u_pp (b̂ = the model's break point). The identified b̂ includes
