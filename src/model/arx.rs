@@ -73,8 +73,8 @@ impl Arx {
         for (ai, yi) in self.a.iter().zip(y_past) {
             y -= ai * yi;
         }
-        for (j, bj) in self.b.iter().enumerate() {
-            y += bj * u_past[self.nk - 1 + j];
+        for (bj, uj) in self.b.iter().zip(&u_past[self.nk - 1..]) {
+            y += bj * uj;
         }
         y
     }
