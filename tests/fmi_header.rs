@@ -197,7 +197,7 @@ fn a_c_host_runs_the_plant_and_receives_the_reasons() {
     let (model, _) = epa::fmus::defaults::default_model();
     let (a, b, dz) = (&model.arx.a, &model.arx.b, &model.deadzone);
     let ud = if 3.0 > dz.b_r { dz.m_r * (3.0 - dz.b_r) } else { 0.0 };
-    let mut y = vec![0.0f64; 11];
+    let mut y = [0.0f64; 11];
     for t in 1..=10usize {
         let mut v = 0.0;
         for (i, ai) in a.iter().enumerate() {

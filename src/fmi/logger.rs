@@ -26,6 +26,10 @@ const ERROR: usize = 1;
 const FATAL: usize = 2;
 const ALL: usize = 3;
 
+/// What unit tests receive instead of C logger calls: (status, category, text).
+#[cfg(test)]
+pub(crate) type TestSink = std::rc::Rc<std::cell::RefCell<Vec<(fmi2Status, String, String)>>>;
+
 /// The host's logger plus the per-category switches of one instance.
 pub struct Logger {
     callback: Option<VariadicLogger>,
@@ -34,7 +38,7 @@ pub struct Logger {
     enabled: [bool; 4],
     /// Unit tests read what would have been logged (a variadic C logger cannot be written in Rust).
     #[cfg(test)]
-    pub(crate) sink: Option<std::rc::Rc<std::cell::RefCell<Vec<(fmi2Status, String, String)>>>>,
+    pub(crate) sink: Option<TestSink>,
 }
 
 impl Logger {
