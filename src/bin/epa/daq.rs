@@ -30,9 +30,11 @@ instead) or udp:HOST:PORT (a DAQ endpoint speaking the EPA DAQ protocol, see
 `epa rig-server --help` and src/daq/protocol.rs).
 
 Safety: the valve goes to null (u = 0 V) in the same tick, with one line on stderr, when no fresh
-sample came for 2 periods, a sample is NaN/Inf or outside --stroke (+5 mm), the position stays
-identical for --stuck-time while |u| >= --stuck-u, sample sequence numbers repeat or go back, the
-rig reports a fault, the controller fails, or on Ctrl-C/SIGTERM. Then --on-fault stop ends the
+sample came for 2 periods (a sample is fresh when it arrives by half a period after the tick), a
+sample is NaN/Inf or outside --stroke (+5 mm), the position stays identical for --stuck-time
+while |u| >= --stuck-u, sample sequence numbers repeat or go back, the rig reports a fault, the
+controller fails, the host falls more than 100 ms behind its schedule, or on Ctrl-C/SIGTERM.
+A late tick is caught up (counted as a missed deadline). Then --on-fault stop ends the
 run; wait keeps sending null and recording to the end (it never re-arms). Every exit sends a
 final null command.
 
@@ -61,7 +63,7 @@ pub struct Args {
     pub mode: String,
 
     /// An FMU start value set before initialisation, e.g. mode=1 (repeatable).
-    #[arg(long = "param", value_name = "NAME=VALUE")]
+    #[arg(long = "param", value_name = "NAME=VALUE", conflicts_with = "native")]
     pub params: Vec<String>,
 
     /// I/O backend: sim or udp:HOST:PORT.
@@ -261,12 +263,15 @@ fn build_controller(args: &Args) -> Result<(Box<dyn LoopController>, Option<f64>
         let c = epa::control::Controller::new(&mf.hammerstein(), &spec, mf.ts).map_err(CliError::input)?;
         return Ok((Box::new(c), Some(mf.ts)));
     }
-    // TEMPORARY until src/cosim lands on main: the FMU controller is wired through its importer.
-    let _ = &args.params;
-    Err(CliError::failure(anyhow!(
-        "{}: running a controller FMU needs the FMU importer (src/cosim), not on this branch yet; use --native MODEL_JSON",
-        args.fmu.display()
-    )))
+    if !args.fmu.exists() {
+        return Err(CliError::input(anyhow!(
+            "{}: no such FMU (build it with ./fmu-build/build.sh, or run the native controller with --native MODEL_JSON)",
+            args.fmu.display()
+        )));
+    }
+    let c = daq::FmuController::load(&args.fmu, &args.params, args.period).map_err(daq_err)?;
+    let ts = c.step_size();
+    Ok((Box::new(c), Some(ts)))
 }
 
 pub fn run(args: Args) -> CliResult {
@@ -296,7 +301,7 @@ pub fn run(args: Args) -> CliResult {
         return Err(CliError::input(anyhow!("--u-max must be positive (got {})", args.u_max)));
     }
     let slew = args.slew.unwrap_or(f64::INFINITY);
-    if !(slew > 0.0) {
+    if slew.is_nan() || slew <= 0.0 {
         return Err(CliError::input(anyhow!("--slew must be positive (got {slew})")));
     }
 
