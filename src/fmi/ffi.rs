@@ -8,11 +8,15 @@
 //! The one mutable global is the registry of live instance addresses (addresses only; no instance
 //! data is shared). It is emptied and its memory released when the last instance is freed, and
 //! nothing here creates threads or thread-local destructors, so the host may dlclose the library.
+//!
+//! Hot path (fmi2Get/Set*, fmi2DoStep): no heap allocation and no lock. The liveness check reads
+//! a few atomics ([`is_live`]); messages are only formatted when a call fails or logAll is on.
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
 use std::any::Any;
 use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use fmi_rs::fmi2::types::{
@@ -45,14 +49,71 @@ struct StateBox {
     snapshot: Box<dyn Any>,
 }
 
-static LIVE: Mutex<Vec<usize>> = Mutex::new(Vec::new());
+/// Registry slots read without a lock: a host rarely has more than a few instances of one FMU.
+const SLOTS: usize = 32;
+/// Live instance addresses (0 = free slot).
+static SLOT: [AtomicUsize; SLOTS] = [const { AtomicUsize::new(0) }; SLOTS];
+/// 1 + the highest slot in use: [`is_live`] scans only `SLOT[..HIGH]`.
+static HIGH: AtomicUsize = AtomicUsize::new(0);
+/// Number of instances in [`OVERFLOW`] (read without the lock).
+static OVERFLOW_LEN: AtomicUsize = AtomicUsize::new(0);
+/// Instances beyond the slots. Its lock also serialises every change of the registry.
+static OVERFLOW: Mutex<Vec<usize>> = Mutex::new(Vec::new());
 
-fn live() -> std::sync::MutexGuard<'static, Vec<usize>> {
-    LIVE.lock().unwrap_or_else(|e| e.into_inner())
+fn registry() -> std::sync::MutexGuard<'static, Vec<usize>> {
+    OVERFLOW.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+fn register(c: fmi2Component) {
+    let p = c as usize;
+    let mut overflow = registry();
+    match SLOT.iter().position(|s| s.load(Ordering::Relaxed) == 0) {
+        Some(i) => {
+            SLOT[i].store(p, Ordering::Release);
+            if i + 1 > HIGH.load(Ordering::Relaxed) {
+                HIGH.store(i + 1, Ordering::Release);
+            }
+        }
+        None => {
+            overflow.push(p);
+            OVERFLOW_LEN.store(overflow.len(), Ordering::Release);
+        }
+    }
+}
+
+/// Remove `c` from the registry; false if it was not there.
+fn unregister(c: fmi2Component) -> bool {
+    let p = c as usize;
+    let mut overflow = registry();
+    let high = HIGH.load(Ordering::Relaxed);
+    if let Some(i) = SLOT[..high].iter().position(|s| s.load(Ordering::Relaxed) == p) {
+        SLOT[i].store(0, Ordering::Release);
+        let mut h = high;
+        while h > 0 && SLOT[h - 1].load(Ordering::Relaxed) == 0 {
+            h -= 1;
+        }
+        HIGH.store(h, Ordering::Release);
+        return true;
+    }
+    let Some(i) = overflow.iter().position(|&q| q == p) else { return false };
+    overflow.swap_remove(i);
+    if overflow.is_empty() {
+        overflow.shrink_to_fit();
+    }
+    OVERFLOW_LEN.store(overflow.len(), Ordering::Release);
+    true
+}
+
+/// Whether `c` is a live instance of this library: a scan of the used slots (no lock; the
+/// standard forbids concurrent calls on one instance, so a racing fmi2FreeInstance of `c` itself
+/// is the host's bug), and the locked overflow list only when more than [`SLOTS`] instances live.
 fn is_live(c: fmi2Component) -> bool {
-    live().contains(&(c as usize))
+    let p = c as usize;
+    let high = HIGH.load(Ordering::Acquire);
+    if SLOT[..high.min(SLOTS)].iter().any(|s| s.load(Ordering::Acquire) == p) {
+        return true;
+    }
+    OVERFLOW_LEN.load(Ordering::Acquire) != 0 && registry().contains(&p)
 }
 
 fn panic_text(p: &(dyn Any + Send)) -> String {
@@ -199,7 +260,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         };
         let comp = Box::new(Component { fmu: (entry.create)(log), states: Vec::new() });
         let ptr = Box::into_raw(comp) as fmi2Component;
-        live().push(ptr as usize);
+        register(ptr);
         ptr
     }));
     r.unwrap_or_else(|p| {
@@ -213,17 +274,7 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     if c.is_null() {
         return; // the standard: a NULL instance is ignored
     }
-    let removed = {
-        let mut l = live();
-        let pos = l.iter().position(|&p| p == c as usize);
-        if let Some(i) = pos {
-            l.swap_remove(i);
-            if l.is_empty() {
-                l.shrink_to_fit();
-            }
-        }
-        pos.is_some()
-    };
+    let removed = unregister(c);
     if !removed {
         eprintln!("fmi2FreeInstance: {c:p} is not a live instance of this FMU (already freed?); ignored");
         return;
@@ -661,11 +712,12 @@ pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, s: StatusKindArg,
 #[cfg(test)]
 pub(crate) fn register_for_test(fmu: Box<dyn Fmu>) -> fmi2Component {
     let ptr = Box::into_raw(Box::new(Component { fmu, states: Vec::new() })) as fmi2Component;
-    live().push(ptr as usize);
+    register(ptr);
     ptr
 }
 
 /// Whether any instance of this library is alive (tests check that freeing leaves nothing).
 pub fn live_instances() -> usize {
-    live().len()
+    let overflow = registry();
+    SLOT.iter().filter(|s| s.load(Ordering::Relaxed) != 0).count() + overflow.len()
 }

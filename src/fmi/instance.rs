@@ -98,6 +98,106 @@ pub struct Instance<M: FmuModel> {
     guid: String,
     log: Logger,
     core: Core<M>,
+    /// Lookup tables built once at instantiation, so that the per-step calls neither search the
+    /// variable table nor allocate.
+    tables: Tables,
+}
+
+/// Position in `info.variables` by value reference, the outputs, and enumeration item values.
+struct Tables {
+    /// By value reference: what fmi2Get/Set need to accept a value without touching the
+    /// (large) [`Variable`]; `var == NONE` for a VR that is not a variable.
+    by_vr: Vec<Slot>,
+    /// Value references of the outputs (checked for finiteness after every output evaluation).
+    outputs: Vec<u32>,
+    /// Per variable (same order as `info.variables`): its enumeration's item values, else empty.
+    enum_values: Vec<Vec<i32>>,
+}
+
+const NONE: u32 = u32::MAX;
+
+/// The per-VR summary of a variable for the fast path of fmi2Get/Set. Only acceptance is decided
+/// from it; whenever it says no, the full checks run and produce the reason.
+#[derive(Clone, Copy)]
+struct Slot {
+    var: u32,
+    access: Access,
+    causality: Causality,
+    /// A parameter or input (may be set before initialisation ends).
+    settable: bool,
+    /// An input or tunable parameter (may also be set in stepComplete).
+    settable_running: bool,
+    /// Inclusive Real bounds (±inf when none; NaN for non-Real kinds, so no Real passes).
+    lo: f64,
+    hi: f64,
+}
+
+impl Slot {
+    const EMPTY: Slot = Slot {
+        var: NONE,
+        access: Access::String,
+        causality: Causality::Local,
+        settable: false,
+        settable_running: false,
+        lo: f64::NAN,
+        hi: f64::NAN,
+    };
+
+    fn of(index: usize, v: &Variable) -> Slot {
+        let (lo, hi) = match v.kind {
+            Kind::Real { min, max, .. } => (min.unwrap_or(f64::NEG_INFINITY), max.unwrap_or(f64::INFINITY)),
+            _ => (f64::NAN, f64::NAN),
+        };
+        Slot {
+            var: index as u32,
+            access: v.kind.access(),
+            causality: v.causality,
+            settable: v.is_settable(),
+            settable_running: v.is_settable() && (v.causality == Causality::Input || v.variability == Variability::Tunable),
+            lo,
+            hi,
+        }
+    }
+
+    /// Surely acceptable for fmi2SetReal in `state` (false = let the full checks decide).
+    #[inline]
+    fn accepts_real(&self, state: ModelState, x: f64) -> bool {
+        let now = match state {
+            ModelState::Instantiated | ModelState::InitializationMode => self.settable,
+            ModelState::StepComplete => self.settable_running,
+            _ => false,
+        };
+        now && self.access == Access::Real && x.is_finite() && x >= self.lo && x <= self.hi
+    }
+}
+
+impl Tables {
+    fn new(info: &ModelInfo) -> Self {
+        let n = info.variables.iter().map(|v| v.vr as usize + 1).max().unwrap_or(0);
+        let mut by_vr = vec![Slot::EMPTY; n];
+        for (i, v) in info.variables.iter().enumerate() {
+            by_vr[v.vr as usize] = Slot::of(i, v);
+        }
+        let outputs = info.variables.iter().filter(|v| v.causality == Causality::Output).map(|v| v.vr).collect();
+        let enum_values = info
+            .variables
+            .iter()
+            .map(|v| match &v.kind {
+                Kind::Enumeration { type_name } => info.enum_items(type_name),
+                _ => Vec::new(),
+            })
+            .collect();
+        Tables { by_vr, outputs, enum_values }
+    }
+
+    fn index(&self, vr: u32) -> Option<usize> {
+        self.slot(vr).map(|s| s.var as usize)
+    }
+
+    #[inline]
+    fn slot(&self, vr: u32) -> Option<&Slot> {
+        self.by_vr.get(vr as usize).filter(|s| s.var != NONE)
+    }
 }
 
 impl<M: FmuModel> Instance<M> {
@@ -105,7 +205,8 @@ impl<M: FmuModel> Instance<M> {
         let info = M::info();
         let guid = xml::guid(&info);
         let core = Core::fresh(&info);
-        let inst = Instance { info, guid, log, core };
+        let tables = Tables::new(&info);
+        let inst = Instance { info, guid, log, core, tables };
         inst.log.debug(|| format!("instantiated {} (GUID {})", inst.info.identifier, inst.guid));
         inst
     }
@@ -151,13 +252,16 @@ impl<M: FmuModel> Instance<M> {
     }
 
     fn now(&self) -> f64 {
-        self.core.start_time + self.core.steps as f64 * self.ts().unwrap_or(0.0)
+        // Via i64: a single conversion instruction (a sample count never reaches 2^63).
+        self.core.start_time + self.core.steps as i64 as f64 * self.ts().unwrap_or(0.0)
     }
 
-    fn lookup(&self, vr: u32, access: Access) -> Result<&Variable, Fail> {
-        let Some(v) = self.info.variable(vr) else {
+    /// The variable at `vr` and its position in the table, if it is accessed with `access`.
+    fn lookup(&self, vr: u32, access: Access) -> Result<(usize, &Variable), Fail> {
+        let Some(i) = self.tables.index(vr) else {
             return Err(format!("value reference {vr} is not a variable of {}", self.info.identifier));
         };
+        let v = &self.info.variables[i];
         if v.kind.access() != access {
             return Err(format!(
                 "value reference {vr} is {} ({}), not {}: use fmi2Get/Set{}",
@@ -167,7 +271,7 @@ impl<M: FmuModel> Instance<M> {
                 v.kind.access().name()
             ));
         }
-        Ok(v)
+        Ok((i, v))
     }
 
     /// (Re)build the model from the parameters if they changed.
@@ -201,14 +305,15 @@ impl<M: FmuModel> Instance<M> {
         if self.core.outputs_valid {
             return Ok(());
         }
-        let Some(model) = self.core.model.as_ref() else {
+        let Some(model) = self.core.model.as_mut() else {
             return Err("internal: no model to compute outputs".into());
         };
         model.outputs(&mut self.core.values).map_err(|e| e.to_string())?;
-        for v in self.info.variables.iter().filter(|v| v.causality == Causality::Output) {
-            if let Some(Value::Real(x)) = self.core.values.get(v.vr) {
+        for &vr in &self.tables.outputs {
+            if let Some(Value::Real(x)) = self.core.values.get(vr) {
                 if !x.is_finite() {
-                    return Err(format!("the model produced a non-finite output {} = {x}", v.name));
+                    let name = self.tables.index(vr).map_or("?", |i| self.info.variables[i].name.as_str());
+                    return Err(format!("the model produced a non-finite output {name} = {x}"));
                 }
             }
         }
@@ -237,7 +342,10 @@ impl<M: FmuModel> Instance<M> {
         let r = (|| {
             self.guard(func, Call::Get)?;
             for (i, &vr) in vrs.iter().enumerate() {
-                let causality = self.lookup(vr, access)?.causality;
+                let causality = match self.tables.slot(vr) {
+                    Some(s) if s.access == access => s.causality,
+                    _ => self.lookup(vr, access)?.1.causality,
+                };
                 self.prepare_get(causality)?;
                 let value = self.core.values.get(vr).ok_or_else(|| format!("internal: no slot for vr {vr}"))?;
                 write(i, value);
@@ -267,17 +375,21 @@ impl<M: FmuModel> Instance<M> {
         let r = (|| {
             self.guard(func, Call::Set)?;
             // Check everything first: a refused call changes nothing.
+            let state = self.core.state;
             for (i, &vr) in vrs.iter().enumerate() {
-                let v = self.lookup(vr, access)?;
-                self.settable_now(v)?;
-                let items = match &v.kind {
-                    Kind::Enumeration { type_name } => self.info.enum_items(type_name),
-                    _ => Vec::new(),
+                let x = value(i);
+                let quick = match (self.tables.slot(vr), x) {
+                    (Some(s), Value::Real(x)) => s.accepts_real(state, x),
+                    _ => false,
                 };
-                v.check_value(value(i), &items)?;
+                if !quick {
+                    let (index, v) = self.lookup(vr, access)?;
+                    self.settable_now(v)?;
+                    v.check_value(x, &self.tables.enum_values[index])?;
+                }
             }
             for (i, &vr) in vrs.iter().enumerate() {
-                let causality = self.info.variable(vr).map(|v| v.causality);
+                let causality = self.tables.slot(vr).map(|s| s.causality);
                 self.core.values.put(vr, value(i));
                 self.core.outputs_valid = false;
                 if causality == Some(Causality::Parameter) {
@@ -306,7 +418,9 @@ impl<M: FmuModel> Instance<M> {
                 self.core.start_time, self.core.steps
             ));
         }
-        let n = (h / ts).round();
+        // Nearest whole number of samples (a cast, not libm's round: this runs on every step;
+        // h > 0 here, and a huge ratio saturates and fails the check below).
+        let n = if h == ts { 1.0 } else { ((h / ts + 0.5) as u64) as f64 };
         if n < 1.0 || (h - n * ts).abs() > 1e-6 * h + 1e-12 * now.abs() {
             return Err(format!(
                 "communicationStepSize = {h} s is not a whole multiple of the sample period Ts = {ts} s \
@@ -483,8 +597,8 @@ impl<M: FmuModel> Fmu for Instance<M> {
             let core = &mut self.core;
             let model = core.model.as_mut().ok_or("internal: no model")?;
             for _ in 0..n {
-                let t_k = core.start_time + core.steps as f64 * ts;
-                model.step(&mut core.values).map_err(|e| format!("step at t = {t_k} s: {e}"))?;
+                let (start, k) = (core.start_time, core.steps);
+                model.step(&mut core.values).map_err(|e| format!("step at t = {} s: {e}", start + k as f64 * ts))?;
                 core.steps += 1;
             }
             self.core.outputs_valid = false;

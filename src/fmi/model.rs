@@ -103,8 +103,11 @@ pub trait FmuModel: Clone + Serialize + DeserializeOwned + 'static {
     fn sample_period(&self) -> f64;
 
     /// Write the outputs at the current communication point into `values`. Must not change the
-    /// model's state: the host may read the outputs several times, or change inputs and read again.
-    fn outputs(&self, values: &mut Values) -> Result<(), ModelError>;
+    /// model's observable state: the host may read the outputs several times, or change inputs and
+    /// read again, and [`FmuModel::step`] must then advance as if `outputs` had not been called.
+    /// `&mut self` only so that a model can keep a scratch copy instead of allocating one per
+    /// call (this runs on every fmi2Get of an output).
+    fn outputs(&mut self, values: &mut Values) -> Result<(), ModelError>;
 
     /// Advance one sample period with the inputs in `values` held.
     fn step(&mut self, values: &mut Values) -> Result<(), ModelError>;

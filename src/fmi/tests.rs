@@ -65,7 +65,7 @@ impl FmuModel for Acc {
         self.ts
     }
 
-    fn outputs(&self, values: &mut Values) -> Result<(), ModelError> {
+    fn outputs(&mut self, values: &mut Values) -> Result<(), ModelError> {
         values.set_real(S, self.acc + self.k * values.real(X));
         Ok(())
     }
@@ -414,7 +414,7 @@ impl FmuModel for Panicky {
     fn sample_period(&self) -> f64 {
         self.0.ts
     }
-    fn outputs(&self, values: &mut Values) -> Result<(), ModelError> {
+    fn outputs(&mut self, values: &mut Values) -> Result<(), ModelError> {
         self.0.outputs(values)
     }
     fn step(&mut self, _values: &mut Values) -> Result<(), ModelError> {

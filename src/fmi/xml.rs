@@ -198,6 +198,9 @@ fn render(info: &ModelInfo, guid: &str) -> String {
         env!("CARGO_PKG_VERSION"),
     )
     .ok();
+    // canHandleVariableCommunicationStepSize="false" on purpose (DESIGN.md §4: the step is Ts or a
+    // whole multiple): "true" invites masters to choose arbitrary steps, which are refused. That
+    // different multiples of Ts also work from step to step is documented, not advertised.
     writeln!(
         x,
         r#"  <CoSimulation modelIdentifier="{id}" canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>"#
@@ -376,6 +379,10 @@ multiple <code>h = n·Ts</code> (n sub-steps with the inputs held); any other st
 <code>fmi2Error</code> and a logged reason. <code>t</code> must equal the instance's time
 <code>startTime + k·Ts</code> within 10⁻³·Ts (rounding of accumulated communication points is tolerated;
 a different point is refused).</p>
+<p>The model description declares <code>canHandleVariableCommunicationStepSize="false"</code>: use one
+constant communication step, <code>Ts</code> or <code>n·Ts</code>. Changing between whole multiples of
+<code>Ts</code> from one step to the next also works, but is not advertised: a master that sees the flag
+set may pick any step size (to land on output or event times), and a discrete block must refuse those.</p>
 <p>Closed loop with the companion FMU, Gauss-Seidel order at each communication point t<sub>k</sub>:
 get plant <code>y</code> → set controller <code>y</code> (and <code>r</code>) → get controller <code>u</code> →
 set plant <code>u</code> → <code>fmi2DoStep</code> both. This reproduces the native closed loop sample for sample:

@@ -33,7 +33,36 @@ pub const NG_MAX: usize = NA_MAX - 1;
 /// The running controller (its state is the FMU state).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct EpaController {
+    /// The committed state at the current communication point.
     ctrl: Controller,
+    /// A second copy used to evaluate `u(t_k)` without committing it (not part of the serialised
+    /// state: rebuilt from `ctrl` when needed).
+    #[serde(skip)]
+    ahead: Option<Ahead>,
+}
+
+/// `ctrl` either equal to the committed controller (`trial` None) or the committed controller
+/// stepped once with the inputs and result in `trial`. Keeping this copy in step with the
+/// committed one costs one extra `Controller::step` per sample; cloning a `Controller` for every
+/// read of `u` would allocate its polynomial and history vectors on every fmi2GetReal.
+#[derive(Clone, Debug)]
+struct Ahead {
+    ctrl: Controller,
+    trial: Option<Trial>,
+}
+
+/// Inputs of the trial step (compared bit for bit) and the command it produced.
+#[derive(Clone, Copy, Debug)]
+struct Trial {
+    r: u64,
+    y: u64,
+    u: f64,
+}
+
+impl Trial {
+    fn same_inputs(&self, r: f64, y: f64) -> bool {
+        self.r == r.to_bits() && self.y == y.to_bits()
+    }
 }
 
 fn mode_of(i: i32) -> Option<Mode> {
@@ -129,23 +158,49 @@ impl FmuModel for EpaController {
             values.set_real(VR_G + i as u32, d.g.get(i).copied().unwrap_or(0.0));
         }
         values.set_real(VR_H, d.h);
-        Ok(EpaController { ctrl })
+        let ahead = Some(Ahead { ctrl: ctrl.clone(), trial: None });
+        Ok(EpaController { ctrl, ahead })
     }
 
     fn sample_period(&self) -> f64 {
         self.ctrl.ts()
     }
 
-    fn outputs(&self, values: &mut Values) -> Result<(), ModelError> {
-        // u(t_k) without committing the step: the host may read again after changing inputs.
-        let mut c = self.ctrl.clone();
-        let u = c.step(values.real(VR_R), values.real(VR_Y));
+    fn outputs(&mut self, values: &mut Values) -> Result<(), ModelError> {
+        // u(t_k) without committing the step, on the scratch copy: the host may read again after
+        // changing inputs (then the copy is restored from the committed state: a clone, the only
+        // allocation, and only on that unusual path).
+        let (r, y) = (values.real(VR_R), values.real(VR_Y));
+        let ahead = self.ahead.get_or_insert_with(|| Ahead { ctrl: self.ctrl.clone(), trial: None });
+        let u = match ahead.trial {
+            Some(t) if t.same_inputs(r, y) => t.u,
+            trial => {
+                if trial.is_some() {
+                    ahead.ctrl = self.ctrl.clone();
+                }
+                let u = ahead.ctrl.step(r, y);
+                ahead.trial = Some(Trial { r: r.to_bits(), y: y.to_bits(), u });
+                u
+            }
+        };
         values.set_real(VR_U, u);
         Ok(())
     }
 
     fn step(&mut self, values: &mut Values) -> Result<(), ModelError> {
-        let u = self.ctrl.step(values.real(VR_R), values.real(VR_Y));
+        let (r, y) = (values.real(VR_R), values.real(VR_Y));
+        let u = self.ctrl.step(r, y);
+        // Bring the scratch copy to the new committed state: it already is there if its trial
+        // step had these inputs (the step is deterministic).
+        if let Some(ahead) = &mut self.ahead {
+            match ahead.trial.take() {
+                Some(t) if t.same_inputs(r, y) => debug_assert_eq!(t.u.to_bits(), u.to_bits()),
+                Some(_) => ahead.ctrl = self.ctrl.clone(),
+                None => {
+                    ahead.ctrl.step(r, y);
+                }
+            }
+        }
         if !u.is_finite() {
             return Err(ModelError::Numeric(format!("the controller produced a non-finite command (u = {u})")));
         }

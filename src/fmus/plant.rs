@@ -49,7 +49,7 @@ impl FmuModel for EpaPlant {
         self.sim.ts()
     }
 
-    fn outputs(&self, values: &mut Values) -> Result<(), ModelError> {
+    fn outputs(&mut self, values: &mut Values) -> Result<(), ModelError> {
         values.set_real(VR_Y, self.sim.output());
         Ok(())
     }
