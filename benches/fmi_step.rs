@@ -10,7 +10,7 @@
 //! Times are per closed-loop step, best of 3 runs, both wall clock and thread CPU time (the
 //! machine is shared: CPU time is the steadier figure; rates and ratios use it).
 //! Plain harness: `cargo bench --bench fmi_step` (EPA_BENCH_STEPS sets the steps per run,
-//! EPA_FMU_DIR where the Epa FMUs are, default target/fmu).
+//! EPA_FMU_DIR where the Epa FMUs are, default `<target dir>/fmu` as build.sh writes them).
 
 mod c_fmu;
 #[path = "c_fmu/epa_native.rs"]
@@ -172,6 +172,15 @@ fn row(name: &str, t: Timing, native: Timing, peer: Option<Timing>) {
     );
 }
 
+/// `<target dir>/fmu`, where ./fmu-build/build.sh writes the FMUs: the target directory is the
+/// parent of CARGO_TARGET_TMPDIR (so CARGO_TARGET_DIR is honoured), else `./target`.
+fn default_fmu_dir() -> std::path::PathBuf {
+    option_env!("CARGO_TARGET_TMPDIR")
+        .and_then(|t| Path::new(t).parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"))
+        .join("fmu")
+}
+
 /// Runs the C host loop on the two shared libraries; `None` (with a note) if it cannot.
 fn c_host(dir: &Path, n: u64) -> Option<Timing> {
     let host = dir.join("host");
@@ -223,6 +232,9 @@ fn main() {
         None,
     );
 
+    // (FMI step of the C pair via the Rust master, FMI step of the Epa pair, native Epa step).
+    let (mut c_master, mut epa_master, mut epa_native) = (None, None, None);
+
     let dir = tempfile::tempdir().unwrap();
     match c_fmu::build_pair(dir.path()) {
         Err(e) => println!("(a) C FMU pair: skipped, cannot build: {e}"),
@@ -256,6 +268,7 @@ fn main() {
                 native,
                 peer,
             );
+            c_master = Some(m);
             let cfg = loop_config("CController", "CPlant", n, None, vec![]);
             let m = time_per_step(n, |n| {
                 master_run(
@@ -278,11 +291,8 @@ fn main() {
 
     let fmu_dir = std::env::var_os("EPA_FMU_DIR")
         .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("target")
-                .join("fmu")
-        });
+        .unwrap_or_else(default_fmu_dir);
+    println!("Epa FMUs from {}", fmu_dir.display());
     let (cp, pp) = (
         fmu_dir.join("EpaController.fmu"),
         fmu_dir.join("EpaPlant.fmu"),
@@ -320,6 +330,7 @@ fn main() {
                                     native,
                                     Some(t),
                                 );
+                                epa_native = Some(t);
                                 Some(t)
                             }
                         };
@@ -346,6 +357,7 @@ fn main() {
                             native,
                             peer,
                         );
+                        epa_master = Some(m);
                     }
                 }
             }
@@ -356,5 +368,57 @@ fn main() {
             "(b) Epa FMUs: skipped, {} not built (./fmu-build/build.sh)",
             fmu_dir.display()
         );
+    }
+    summary(native, c_master, epa_master, epa_native);
+}
+
+/// The two targets of the benchmark: FMI overhead of the Epa pair within 2× of the C pair's,
+/// and the Rust master above 5 M closed-loop steps/s.
+///
+/// Overhead = FMI closed-loop step − native step of the same models (CPU time, Rust master,
+/// Gauss-Seidel, no recording): for the C pair against (c), the native P + integrator; for the
+/// Epa pair against (b)'s native RST + Hammerstein step. Subtracting each pair's own model cost
+/// leaves what FMI adds (calls, checks, copies) on both sides.
+fn summary(native: Timing, c_master: Option<Timing>, epa_master: Option<Timing>, epa_native: Option<Timing>) {
+    const RATIO_TARGET: f64 = 2.0;
+    const RATE_TARGET: f64 = 5.0; // M steps/s
+    println!();
+    println!("targets (cpu time per closed-loop step):");
+    let c_over = c_master.map(|m| m.cpu - native.cpu);
+    if let (Some(m), Some(o)) = (c_master, c_over) {
+        println!(
+            "  C pair  : FMI step {:>7.1} ns - native {:>6.1} ns = FMI overhead {:>7.1} ns",
+            m.cpu, native.cpu, o
+        );
+    }
+    let epa_over = match (epa_master, epa_native) {
+        (Some(m), Some(n)) => {
+            let o = m.cpu - n.cpu;
+            println!(
+                "  Epa pair: FMI step {:>7.1} ns - native {:>6.1} ns = FMI overhead {:>7.1} ns",
+                m.cpu, n.cpu, o
+            );
+            Some(o)
+        }
+        _ => None,
+    };
+    match (epa_over, c_over) {
+        (Some(e), Some(c)) if c > 0.0 => {
+            let ratio = e / c;
+            println!(
+                "  overhead ratio Epa / C = {ratio:.2} (target <= {RATIO_TARGET}): {}",
+                if ratio <= RATIO_TARGET { "MET" } else { "NOT MET" }
+            );
+        }
+        _ => println!("  overhead ratio Epa / C: not measured (a pair was skipped)"),
+    }
+    for (name, m) in [("C pair", c_master), ("Epa pair", epa_master)] {
+        if let Some(m) = m {
+            let rate = 1e3 / m.cpu;
+            println!(
+                "  Rust master on the {name}: {rate:.2} M closed-loop steps/s (target > {RATE_TARGET}): {}",
+                if rate > RATE_TARGET { "MET" } else { "NOT MET" }
+            );
+        }
     }
 }
