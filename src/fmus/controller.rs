@@ -234,6 +234,50 @@ mod tests {
         check_model(&EpaController::info()).unwrap();
     }
 
+    /// The scratch copy behind `outputs`: reading `u`, changing an input and reading again, or
+    /// stepping after an input changed without a re-read, must leave exactly the state of a
+    /// native controller that only ever saw the inputs of each `step`.
+    #[test]
+    fn reading_u_never_changes_what_step_commits() {
+        let info = EpaController::info();
+        let mut values = Values::from_table(&info.variables);
+        let mut fmu = EpaController::initialize(&mut values).unwrap();
+        let mut native = fmu.ctrl.clone();
+        let u_of = |fmu: &mut EpaController, values: &mut Values, r: f64, y: f64| {
+            values.set_real(VR_R, r);
+            values.set_real(VR_Y, y);
+            fmu.outputs(values).unwrap();
+            values.real(VR_U)
+        };
+        for k in 0..300 {
+            let (r, y) = (0.1, 0.0003 * k as f64);
+            match k % 4 {
+                // the Gauss-Seidel pattern: set, read, step
+                0 => assert_eq!(u_of(&mut fmu, &mut values, r, y).to_bits(), native.clone().step(r, y).to_bits()),
+                // read with other inputs first, then with the real ones
+                1 => {
+                    u_of(&mut fmu, &mut values, 0.5, -0.2);
+                    assert_eq!(u_of(&mut fmu, &mut values, r, y).to_bits(), native.clone().step(r, y).to_bits());
+                }
+                // read with other inputs, then step with the real ones without reading again
+                2 => {
+                    u_of(&mut fmu, &mut values, 0.5, -0.2);
+                    values.set_real(VR_R, r);
+                    values.set_real(VR_Y, y);
+                }
+                // no read at all
+                _ => {
+                    values.set_real(VR_R, r);
+                    values.set_real(VR_Y, y);
+                }
+            }
+            fmu.step(&mut values).unwrap();
+            native.step(r, y);
+            // Same committed state: the next command agrees bit for bit.
+            assert_eq!(fmu.ctrl.clone().step(0.1, y).to_bits(), native.clone().step(0.1, y).to_bits(), "k = {k}");
+        }
+    }
+
     #[test]
     fn shares_parameter_names_and_vrs_with_the_plant() {
         let c = EpaController::info();
