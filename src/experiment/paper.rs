@@ -54,8 +54,12 @@ mod tests {
 
     #[test]
     fn published_percentages_are_consistent_with_the_published_errors() {
-        // 81.1 % reduction from NGIDZ's 2.43 mm must give FFIDZ's 0.46 mm (to the paper's rounding).
-        let ffidz: f64 = 2.43 * (1.0 - 0.811);
-        assert!((ffidz - 0.46).abs() < 0.01, "{ffidz}");
+        // The paper's 81.1 % reduction from NGIDZ's 2.43 mm must give FFIDZ's 0.46 mm (to its
+        // rounding): a transcription error in either constant fails here.
+        let (ffidz, ngidz) = (COMPARISON_FFIDZ.sse_mm.unwrap(), COMPARISON_NGIDZ.sse_mm.unwrap());
+        assert!((ngidz * (1.0 - 0.811) - ffidz).abs() < 0.01, "{ngidz} mm × 0.189 vs {ffidz} mm");
+        // The comparison's FFIDZ error is Table 3's (100 mm) minimum, 0.46 mm, as the text says.
+        let table_min = SWEEP[2].iter().map(|r| r.sse_mm).fold(f64::INFINITY, f64::min);
+        assert!((table_min - ffidz).abs() < 1e-12, "{table_min} vs {ffidz}");
     }
 }
