@@ -58,7 +58,7 @@ mod rst;
 mod spec;
 
 pub use closed_loop::{closed_loop, step_reference};
-pub use controller::Controller;
+pub use controller::{Controller, Pending};
 pub use file::{ControllerFile, CONTROLLER_FORMAT, CONTROLLER_VERSION};
 pub use metrics::{step_metrics, StepMetrics};
 pub use rst::{design, RstDesign};

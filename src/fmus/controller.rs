@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::defaults;
 use super::params::{self, NA_MAX, NB_MAX, NK_MAX};
-use crate::control::{CompensatorParams, Controller, ControllerSpec, Mode, PoleSpec};
+use crate::control::{CompensatorParams, Controller, Pending, ControllerSpec, Mode, PoleSpec};
 use crate::fmi::{DefaultExperiment, Deps, EnumItem, EnumType, FmuModel, ModelError, ModelInfo, Values, Variable};
 
 pub const VR_R: u32 = 0;
@@ -33,36 +33,14 @@ pub const NG_MAX: usize = NA_MAX - 1;
 /// The running controller (its state is the FMU state).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct EpaController {
-    /// The committed state at the current communication point.
+    /// The committed state at the current communication point. Reading `u` evaluates the sample
+    /// without committing it ([`Controller::evaluate`]); fmi2DoStep commits it.
     ctrl: Controller,
-    /// A second copy used to evaluate `u(t_k)` without committing it (not part of the serialised
-    /// state: rebuilt from `ctrl` when needed).
+    /// The sample evaluated for the last read of `u`, with its inputs (bits): fmi2DoStep with the
+    /// same inputs commits it instead of evaluating again. Evaluated on this very `ctrl` (cloned
+    /// with it into FMU states; dropped on serialisation and after every step).
     #[serde(skip)]
-    ahead: Option<Ahead>,
-}
-
-/// `ctrl` either equal to the committed controller (`trial` None) or the committed controller
-/// stepped once with the inputs and result in `trial`. Keeping this copy in step with the
-/// committed one costs one extra `Controller::step` per sample; cloning a `Controller` for every
-/// read of `u` would allocate its polynomial and history vectors on every fmi2GetReal.
-#[derive(Clone, Debug)]
-struct Ahead {
-    ctrl: Controller,
-    trial: Option<Trial>,
-}
-
-/// Inputs of the trial step (compared bit for bit) and the command it produced.
-#[derive(Clone, Copy, Debug)]
-struct Trial {
-    r: u64,
-    y: u64,
-    u: f64,
-}
-
-impl Trial {
-    fn same_inputs(&self, r: f64, y: f64) -> bool {
-        self.r == r.to_bits() && self.y == y.to_bits()
-    }
+    pending: Option<(u64, u64, Pending)>,
 }
 
 fn mode_of(i: i32) -> Option<Mode> {
@@ -158,8 +136,7 @@ impl FmuModel for EpaController {
             values.set_real(VR_G + i as u32, d.g.get(i).copied().unwrap_or(0.0));
         }
         values.set_real(VR_H, d.h);
-        let ahead = Some(Ahead { ctrl: ctrl.clone(), trial: None });
-        Ok(EpaController { ctrl, ahead })
+        Ok(EpaController { ctrl, pending: None })
     }
 
     fn sample_period(&self) -> f64 {
@@ -167,40 +144,20 @@ impl FmuModel for EpaController {
     }
 
     fn outputs(&mut self, values: &mut Values) -> Result<(), ModelError> {
-        // u(t_k) without committing the step, on the scratch copy: the host may read again after
-        // changing inputs (then the copy is restored from the committed state: a clone, the only
-        // allocation, and only on that unusual path).
+        // u(t_k) without committing the sample: the host may read again, or change inputs first.
         let (r, y) = (values.real(VR_R), values.real(VR_Y));
-        let ahead = self.ahead.get_or_insert_with(|| Ahead { ctrl: self.ctrl.clone(), trial: None });
-        let u = match ahead.trial {
-            Some(t) if t.same_inputs(r, y) => t.u,
-            trial => {
-                if trial.is_some() {
-                    ahead.ctrl = self.ctrl.clone();
-                }
-                let u = ahead.ctrl.step(r, y);
-                ahead.trial = Some(Trial { r: r.to_bits(), y: y.to_bits(), u });
-                u
-            }
-        };
-        values.set_real(VR_U, u);
+        let p = self.ctrl.evaluate(r, y);
+        self.pending = Some((r.to_bits(), y.to_bits(), p));
+        values.set_real(VR_U, p.command());
         Ok(())
     }
 
     fn step(&mut self, values: &mut Values) -> Result<(), ModelError> {
         let (r, y) = (values.real(VR_R), values.real(VR_Y));
-        let u = self.ctrl.step(r, y);
-        // Bring the scratch copy to the new committed state: it already is there if its trial
-        // step had these inputs (the step is deterministic).
-        if let Some(ahead) = &mut self.ahead {
-            match ahead.trial.take() {
-                Some(t) if t.same_inputs(r, y) => debug_assert_eq!(t.u.to_bits(), u.to_bits()),
-                Some(_) => ahead.ctrl = self.ctrl.clone(),
-                None => {
-                    ahead.ctrl.step(r, y);
-                }
-            }
-        }
+        let u = match self.pending.take() {
+            Some((rb, yb, p)) if rb == r.to_bits() && yb == y.to_bits() => self.ctrl.commit(p),
+            _ => self.ctrl.step(r, y),
+        };
         if !u.is_finite() {
             return Err(ModelError::Numeric(format!("the controller produced a non-finite command (u = {u})")));
         }
@@ -234,7 +191,7 @@ mod tests {
         check_model(&EpaController::info()).unwrap();
     }
 
-    /// The scratch copy behind `outputs`: reading `u`, changing an input and reading again, or
+    /// `outputs` peeks: reading `u`, changing an input and reading again, or
     /// stepping after an input changed without a re-read, must leave exactly the state of a
     /// native controller that only ever saw the inputs of each `step`.
     #[test]
