@@ -107,6 +107,7 @@ fn unregister(c: fmi2Component) -> bool {
 /// Whether `c` is a live instance of this library: a scan of the used slots (no lock; the
 /// standard forbids concurrent calls on one instance, so a racing fmi2FreeInstance of `c` itself
 /// is the host's bug), and the locked overflow list only when more than [`SLOTS`] instances live.
+#[inline]
 fn is_live(c: fmi2Component) -> bool {
     let p = c as usize;
     let high = HIGH.load(Ordering::Acquire);
@@ -127,6 +128,7 @@ fn panic_text(p: &(dyn Any + Send)) -> String {
 }
 
 /// Run `f` on the live instance `c`, catching panics.
+#[inline(always)]
 fn with(c: fmi2Component, func: &str, f: impl FnOnce(&mut Component) -> fmi2Status) -> fmi2Status {
     if c.is_null() {
         return fmi2Status::Error;

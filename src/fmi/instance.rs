@@ -127,6 +127,8 @@ struct Slot {
     settable: bool,
     /// An input or tunable parameter (may also be set in stepComplete).
     settable_running: bool,
+    /// An output, calculated parameter or local: computed by the model, made current on a read.
+    computed: bool,
     /// Inclusive Real bounds (±inf when none; NaN for non-Real kinds, so no Real passes).
     lo: f64,
     hi: f64,
@@ -139,6 +141,7 @@ impl Slot {
         causality: Causality::Local,
         settable: false,
         settable_running: false,
+        computed: false,
         lo: f64::NAN,
         hi: f64::NAN,
     };
@@ -154,6 +157,7 @@ impl Slot {
             causality: v.causality,
             settable: v.is_settable(),
             settable_running: v.is_settable() && (v.causality == Causality::Input || v.variability == Variability::Tunable),
+            computed: is_computed(v.causality),
             lo,
             hi,
         }
@@ -323,8 +327,7 @@ impl<M: FmuModel> Instance<M> {
 
     /// Make a computed value current before it is read.
     fn prepare_get(&mut self, causality: Causality) -> Result<(), Fail> {
-        let computed = matches!(causality, Causality::Output | Causality::CalculatedParameter | Causality::Local);
-        if !computed {
+        if !is_computed(causality) {
             return Ok(());
         }
         match self.core.state {
@@ -401,6 +404,83 @@ impl<M: FmuModel> Instance<M> {
         self.finish(func, r)
     }
 
+    /// fmi2GetReal in stepComplete when every VR is a Real variable (the per-step case): one
+    /// state compare, then per VR a table load and a type compare. `false` = nothing decided, run
+    /// the full checks (which also produce the message). Outputs are evaluated at most once.
+    #[inline]
+    fn get_real_fast(&mut self, vrs: &[u32], out: &mut [f64]) -> bool {
+        if self.core.state != ModelState::StepComplete {
+            return false;
+        }
+        for (o, &vr) in out.iter_mut().zip(vrs) {
+            let Some(&slot) = self.tables.by_vr.get(vr as usize) else { return false };
+            if slot.access != Access::Real {
+                return false; // not a variable (EMPTY is String), or not a Real
+            }
+            if slot.computed && !self.core.outputs_valid && self.ensure_outputs().is_err() {
+                return false;
+            }
+            match self.core.values.get(vr) {
+                Some(Value::Real(x)) => *o = x,
+                _ => return false,
+            }
+        }
+        true
+    }
+
+    /// fmi2SetReal in stepComplete when every value is surely acceptable (an input or tunable
+    /// Real, finite, within its bounds): all checked before anything is stored. `false` = nothing
+    /// changed, run the full checks.
+    #[inline]
+    fn set_real_fast(&mut self, vrs: &[u32], xs: &[f64]) -> bool {
+        if self.core.state != ModelState::StepComplete {
+            return false;
+        }
+        let mut params = false;
+        for (&vr, &x) in vrs.iter().zip(xs) {
+            match self.tables.by_vr.get(vr as usize) {
+                Some(s) if s.accepts_real(ModelState::StepComplete, x) => params |= s.causality == Causality::Parameter,
+                _ => return false,
+            }
+        }
+        for (&vr, &x) in vrs.iter().zip(xs) {
+            self.core.values.set_real(vr, x);
+        }
+        self.core.outputs_valid = false;
+        self.core.params_dirty |= params;
+        true
+    }
+
+    /// fmi2DoStep of exactly one sample from the instance's own time (the per-step case), when
+    /// the arguments surely pass [`Self::step_checks`]: steps and returns `Some(status)`. `None` =
+    /// nothing done, run the full checks (which also produce the message).
+    #[inline]
+    fn do_one_sample(&mut self, t: f64, h: f64) -> Option<fmi2Status> {
+        if self.core.state != ModelState::StepComplete {
+            return None;
+        }
+        let core = &mut self.core;
+        let model = core.model.as_mut()?;
+        let ts = model.sample_period();
+        if h != ts || !t.is_finite() {
+            return None;
+        }
+        let now = core.start_time + core.steps as i64 as f64 * ts;
+        let tol_t = TIME_TOLERANCE_TS * ts + 1e-12 * now.abs();
+        let in_time = (t - now).abs() <= tol_t;
+        if !(in_time && core.stop_time.is_none_or(|stop| now + ts <= stop + tol_t)) {
+            return None;
+        }
+        core.outputs_valid = false;
+        Some(match model.step(&mut core.values) {
+            Ok(()) => {
+                core.steps += 1;
+                fmi2Status::Ok
+            }
+            Err(e) => self.refuse("fmi2DoStep", &format!("step at t = {now} s: {e}")),
+        })
+    }
+
     fn step_checks(&self, t: f64, h: f64) -> Result<u64, Fail> {
         let ts = self.ts().ok_or("internal: no model")?;
         if !t.is_finite() || !h.is_finite() {
@@ -441,6 +521,11 @@ impl<M: FmuModel> Instance<M> {
             .cloned()
             .ok_or_else(|| format!("the FMU state was not made by a {} instance", self.info.identifier))
     }
+}
+
+/// Whether the model computes a variable of this causality (its value is made current on a read).
+fn is_computed(c: Causality) -> bool {
+    matches!(c, Causality::Output | Causality::CalculatedParameter | Causality::Local)
 }
 
 fn causality_name(c: Causality) -> &'static str {
@@ -542,6 +627,9 @@ impl<M: FmuModel> Fmu for Instance<M> {
     }
 
     fn get_real(&mut self, vr: &[u32], out: &mut [f64]) -> fmi2Status {
+        if self.get_real_fast(vr, out) {
+            return fmi2Status::Ok;
+        }
         self.get_values("fmi2GetReal", Access::Real, vr, |i, v| {
             if let Value::Real(x) = v {
                 out[i] = x;
@@ -566,6 +654,9 @@ impl<M: FmuModel> Fmu for Instance<M> {
     }
 
     fn set_real(&mut self, vr: &[u32], values: &[f64]) -> fmi2Status {
+        if self.set_real_fast(vr, values) {
+            return fmi2Status::Ok;
+        }
         self.set_values("fmi2SetReal", Access::Real, vr, |i| Value::Real(values[i]))
     }
 
@@ -589,6 +680,9 @@ impl<M: FmuModel> Fmu for Instance<M> {
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> fmi2Status {
+        if let Some(status) = self.do_one_sample(t, h) {
+            return status;
+        }
         let func = "fmi2DoStep";
         let r = (|| {
             self.guard(func, Call::DoStep)?;
