@@ -107,14 +107,20 @@ fn unregister(c: fmi2Component) -> bool {
 /// Whether `c` is a live instance of this library: a scan of the used slots (no lock; the
 /// standard forbids concurrent calls on one instance, so a racing fmi2FreeInstance of `c` itself
 /// is the host's bug), and the locked overflow list only when more than [`SLOTS`] instances live.
-#[inline]
+#[inline(always)]
 fn is_live(c: fmi2Component) -> bool {
     let p = c as usize;
     let high = HIGH.load(Ordering::Acquire);
     if SLOT[..high.min(SLOTS)].iter().any(|s| s.load(Ordering::Acquire) == p) {
         return true;
     }
-    OVERFLOW_LEN.load(Ordering::Acquire) != 0 && registry().contains(&p)
+    OVERFLOW_LEN.load(Ordering::Acquire) != 0 && in_overflow(p)
+}
+
+#[cold]
+#[inline(never)]
+fn in_overflow(p: usize) -> bool {
+    registry().contains(&p)
 }
 
 fn panic_text(p: &(dyn Any + Send)) -> String {
@@ -127,26 +133,37 @@ fn panic_text(p: &(dyn Any + Send)) -> String {
     }
 }
 
-/// Run `f` on the live instance `c`, catching panics.
+/// Run `f` on the live instance `c`, catching panics. Inlined into every entry point; what
+/// only failures need (messages, the panic report) is out of line, so the hot path stays short.
 #[inline(always)]
 fn with(c: fmi2Component, func: &str, f: impl FnOnce(&mut Component) -> fmi2Status) -> fmi2Status {
     if c.is_null() {
         return fmi2Status::Error;
     }
     if !is_live(c) {
-        eprintln!("{func}: {c:p} is not a live instance of this FMU (never instantiated, or already freed)");
-        return fmi2Status::Error;
+        return not_live(func, c);
     }
     let ptr = c as *mut Component;
     // SAFETY: `c` came from fmi2Instantiate (it is in the registry) and has not been freed.
     match catch_unwind(AssertUnwindSafe(|| f(unsafe { &mut *ptr }))) {
         Ok(s) => s,
-        Err(p) => {
-            let text = panic_text(p.as_ref());
-            // SAFETY: as above; the closure holding the first borrow has ended.
-            catch_unwind(AssertUnwindSafe(|| unsafe { &mut *ptr }.fmu.on_panic(func, &text))).unwrap_or(fmi2Status::Error)
-        }
+        Err(p) => panicked(ptr, func, p),
     }
+}
+
+#[cold]
+#[inline(never)]
+fn not_live(func: &str, c: fmi2Component) -> fmi2Status {
+    eprintln!("{func}: {c:p} is not a live instance of this FMU (never instantiated, or already freed)");
+    fmi2Status::Error
+}
+
+#[cold]
+#[inline(never)]
+fn panicked(ptr: *mut Component, func: &str, p: Box<dyn Any + Send>) -> fmi2Status {
+    let text = panic_text(p.as_ref());
+    // SAFETY: `ptr` is live (checked by `with`); the closure holding the first borrow has ended.
+    catch_unwind(AssertUnwindSafe(|| unsafe { &mut *ptr }.fmu.on_panic(func, &text))).unwrap_or(fmi2Status::Error)
 }
 
 /// A C array as a slice; `None` when it is NULL with a non-zero length.
@@ -178,6 +195,8 @@ unsafe fn text(s: fmi2String) -> Option<String> {
     }
 }
 
+#[cold]
+#[inline(never)]
 fn null_arg(comp: &mut Component, func: &str, arg: &str, n: usize) -> fmi2Status {
     comp.fmu.fail(func, &format!("argument {arg} is NULL (with {n} element(s) expected)"))
 }
@@ -334,6 +353,7 @@ pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
 
 // Written out (no macro) so that cbindgen sees every exported function.
 
+#[inline(always)]
 unsafe fn getter<T>(
     c: fmi2Component,
     func: &str,
@@ -349,6 +369,7 @@ unsafe fn getter<T>(
     })
 }
 
+#[inline(always)]
 unsafe fn setter<T>(
     c: fmi2Component,
     func: &str,

@@ -312,17 +312,25 @@ impl<M: FmuModel> Instance<M> {
         let Some(model) = self.core.model.as_mut() else {
             return Err("internal: no model to compute outputs".into());
         };
-        model.outputs(&mut self.core.values).map_err(|e| e.to_string())?;
+        if let Err(e) = model.outputs(&mut self.core.values) {
+            return Err(model_failed(e));
+        }
         for &vr in &self.tables.outputs {
             if let Some(Value::Real(x)) = self.core.values.get(vr) {
                 if !x.is_finite() {
-                    let name = self.tables.index(vr).map_or("?", |i| self.info.variables[i].name.as_str());
-                    return Err(format!("the model produced a non-finite output {name} = {x}"));
+                    return Err(self.non_finite_output(vr, x));
                 }
             }
         }
         self.core.outputs_valid = true;
         Ok(())
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn non_finite_output(&self, vr: u32, x: f64) -> Fail {
+        let name = self.tables.index(vr).map_or("?", |i| self.info.variables[i].name.as_str());
+        format!("the model produced a non-finite output {name} = {x}")
     }
 
     /// Make a computed value current before it is read.
@@ -477,8 +485,54 @@ impl<M: FmuModel> Instance<M> {
                 core.steps += 1;
                 fmi2Status::Ok
             }
-            Err(e) => self.refuse("fmi2DoStep", &format!("step at t = {now} s: {e}")),
+            Err(e) => self.step_failed(now, e),
         })
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn step_failed(&mut self, now: f64, e: super::model::ModelError) -> fmi2Status {
+        self.refuse("fmi2DoStep", &format!("step at t = {now} s: {e}"))
+    }
+
+    /// fmi2GetReal with every check (and its message); out of line, off the per-step path.
+    #[cold]
+    #[inline(never)]
+    fn get_real_slow(&mut self, vr: &[u32], out: &mut [f64]) -> fmi2Status {
+        self.get_values("fmi2GetReal", Access::Real, vr, |i, v| {
+            if let Value::Real(x) = v {
+                out[i] = x;
+            }
+        })
+    }
+
+    /// fmi2SetReal with every check (and its message); out of line, off the per-step path.
+    #[cold]
+    #[inline(never)]
+    fn set_real_slow(&mut self, vr: &[u32], values: &[f64]) -> fmi2Status {
+        self.set_values("fmi2SetReal", Access::Real, vr, |i| Value::Real(values[i]))
+    }
+
+    /// fmi2DoStep with every check (and its message); out of line, off the per-step path.
+    #[cold]
+    #[inline(never)]
+    fn do_step_slow(&mut self, t: f64, h: f64) -> fmi2Status {
+        let func = "fmi2DoStep";
+        let r = (|| {
+            self.guard(func, Call::DoStep)?;
+            let n = self.step_checks(t, h)?;
+            let ts = self.ts().ok_or("internal: no model")?;
+            let core = &mut self.core;
+            let model = core.model.as_mut().ok_or("internal: no model")?;
+            for _ in 0..n {
+                let (start, k) = (core.start_time, core.steps);
+                model.step(&mut core.values).map_err(|e| format!("step at t = {} s: {e}", start + k as f64 * ts))?;
+                core.steps += 1;
+            }
+            self.core.outputs_valid = false;
+            Ok(())
+        })();
+        self.finish(func, r)
     }
 
     fn step_checks(&self, t: f64, h: f64) -> Result<u64, Fail> {
@@ -521,6 +575,12 @@ impl<M: FmuModel> Instance<M> {
             .cloned()
             .ok_or_else(|| format!("the FMU state was not made by a {} instance", self.info.identifier))
     }
+}
+
+#[cold]
+#[inline(never)]
+fn model_failed(e: super::model::ModelError) -> Fail {
+    e.to_string()
 }
 
 /// Whether the model computes a variable of this causality (its value is made current on a read).
@@ -630,11 +690,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
         if self.get_real_fast(vr, out) {
             return fmi2Status::Ok;
         }
-        self.get_values("fmi2GetReal", Access::Real, vr, |i, v| {
-            if let Value::Real(x) = v {
-                out[i] = x;
-            }
-        })
+        self.get_real_slow(vr, out)
     }
 
     fn get_integer(&mut self, vr: &[u32], out: &mut [i32]) -> fmi2Status {
@@ -657,7 +713,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
         if self.set_real_fast(vr, values) {
             return fmi2Status::Ok;
         }
-        self.set_values("fmi2SetReal", Access::Real, vr, |i| Value::Real(values[i]))
+        self.set_real_slow(vr, values)
     }
 
     fn set_integer(&mut self, vr: &[u32], values: &[i32]) -> fmi2Status {
@@ -683,22 +739,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
         if let Some(status) = self.do_one_sample(t, h) {
             return status;
         }
-        let func = "fmi2DoStep";
-        let r = (|| {
-            self.guard(func, Call::DoStep)?;
-            let n = self.step_checks(t, h)?;
-            let ts = self.ts().ok_or("internal: no model")?;
-            let core = &mut self.core;
-            let model = core.model.as_mut().ok_or("internal: no model")?;
-            for _ in 0..n {
-                let (start, k) = (core.start_time, core.steps);
-                model.step(&mut core.values).map_err(|e| format!("step at t = {} s: {e}", start + k as f64 * ts))?;
-                core.steps += 1;
-            }
-            self.core.outputs_valid = false;
-            Ok(())
-        })();
-        self.finish(func, r)
+        self.do_step_slow(t, h)
     }
 
     fn get_fmu_state(&mut self) -> Result<Box<dyn Any>, fmi2Status> {
