@@ -13,7 +13,7 @@
 //! a few atomics ([`is_live`]); messages are only formatted when a call fails or logAll is on.
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
-use std::any::Any;
+use std::any::{Any, TypeId};
 use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -24,9 +24,10 @@ use fmi_rs::fmi2::types::{
     fmi2String, fmi2ValueReference,
 };
 
-use super::instance::Fmu;
+use super::instance::{Fmu, Instance};
 use super::logger::{Logger, VariadicLogger};
 use super::state::Call;
+use crate::fmus::{EpaController, EpaPlant};
 
 /// `fmi2Type` as received from C: an int that may hold any value (a Rust enum must not).
 #[repr(transparent)]
@@ -41,8 +42,55 @@ pub struct StatusKindArg(pub i32);
 /// One instance as the host holds it.
 struct Component {
     fmu: Box<dyn Fmu>,
+    /// Which concrete `Instance<M>` `fmu` is, for [`hot!`].
+    model: Concrete,
     /// FMU states made by this instance and not yet freed (freed with the instance).
     states: Vec<*mut StateBox>,
+}
+
+/// The models of this binary whose fmi2GetReal/SetReal/DoStep are called without dynamic
+/// dispatch (so the instance's fast path is inlined into the entry point); `Other` (test
+/// models) goes through the vtable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Concrete {
+    Controller,
+    Plant,
+    Other,
+}
+
+impl Concrete {
+    fn of(type_id: TypeId) -> Concrete {
+        if type_id == TypeId::of::<EpaController>() {
+            Concrete::Controller
+        } else if type_id == TypeId::of::<EpaPlant>() {
+            Concrete::Plant
+        } else {
+            Concrete::Other
+        }
+    }
+}
+
+/// `$body` with `$f` bound to the instance behind `$comp`, as its concrete type when known.
+macro_rules! hot {
+    ($comp:expr, |$f:ident| $body:expr) => {
+        match $comp.model {
+            // SAFETY: `model` was set from the TypeId of the model that `create` instantiated, so
+            // the box holds exactly an `Instance<EpaController>` (resp. `Instance<EpaPlant>`);
+            // dropping the vtable of the fat pointer leaves the address of that instance.
+            Concrete::Controller => {
+                let $f = unsafe { &mut *(&mut *$comp.fmu as *mut dyn Fmu as *mut Instance<EpaController>) };
+                $body
+            }
+            Concrete::Plant => {
+                let $f = unsafe { &mut *(&mut *$comp.fmu as *mut dyn Fmu as *mut Instance<EpaPlant>) };
+                $body
+            }
+            Concrete::Other => {
+                let $f = &mut *$comp.fmu;
+                $body
+            }
+        }
+    };
 }
 
 struct StateBox {
@@ -279,7 +327,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             ));
             return std::ptr::null_mut();
         };
-        let comp = Box::new(Component { fmu: (entry.create)(log), states: Vec::new() });
+        let comp = Box::new(Component { fmu: (entry.create)(log), model: Concrete::of((entry.type_id)()), states: Vec::new() });
         let ptr = Box::into_raw(comp) as fmi2Component;
         register(ptr);
         ptr
@@ -360,12 +408,12 @@ unsafe fn getter<T>(
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *mut T,
-    get: impl FnOnce(&mut dyn Fmu, &[u32], &mut [T]) -> fmi2Status,
+    get: impl FnOnce(&mut Component, &[u32], &mut [T]) -> fmi2Status,
 ) -> fmi2Status {
     with(c, func, |comp| {
         let Some(vr) = slice(vr, nvr) else { return null_arg(comp, func, "vr", nvr) };
         let Some(out) = slice_mut(value, nvr) else { return null_arg(comp, func, "value", nvr) };
-        get(comp.fmu.as_mut(), vr, out)
+        get(comp, vr, out)
     })
 }
 
@@ -376,43 +424,43 @@ unsafe fn setter<T>(
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *const T,
-    set: impl FnOnce(&mut dyn Fmu, &[u32], &[T]) -> fmi2Status,
+    set: impl FnOnce(&mut Component, &[u32], &[T]) -> fmi2Status,
 ) -> fmi2Status {
     with(c, func, |comp| {
         let Some(vr) = slice(vr, nvr) else { return null_arg(comp, func, "vr", nvr) };
         let Some(vals) = slice(value, nvr) else { return null_arg(comp, func, "value", nvr) };
-        set(comp.fmu.as_mut(), vr, vals)
+        set(comp, vr, vals)
     })
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Real) -> fmi2Status {
-    getter(c, "fmi2GetReal", vr, nvr, value, |f, v, o| f.get_real(v, o))
+    getter(c, "fmi2GetReal", vr, nvr, value, |c, v, o| hot!(c, |f| f.get_real(v, o)))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Integer) -> fmi2Status {
-    getter(c, "fmi2GetInteger", vr, nvr, value, |f, v, o| f.get_integer(v, o))
+    getter(c, "fmi2GetInteger", vr, nvr, value, |c, v, o| c.fmu.get_integer(v, o))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Boolean) -> fmi2Status {
-    getter(c, "fmi2GetBoolean", vr, nvr, value, |f, v, o| f.get_boolean(v, o))
+    getter(c, "fmi2GetBoolean", vr, nvr, value, |c, v, o| c.fmu.get_boolean(v, o))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Real) -> fmi2Status {
-    setter(c, "fmi2SetReal", vr, nvr, value, |f, v, x| f.set_real(v, x))
+    setter(c, "fmi2SetReal", vr, nvr, value, |c, v, x| hot!(c, |f| f.set_real(v, x)))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Integer) -> fmi2Status {
-    setter(c, "fmi2SetInteger", vr, nvr, value, |f, v, x| f.set_integer(v, x))
+    setter(c, "fmi2SetInteger", vr, nvr, value, |c, v, x| c.fmu.set_integer(v, x))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Boolean) -> fmi2Status {
-    setter(c, "fmi2SetBoolean", vr, nvr, value, |f, v, x| f.set_boolean(v, x))
+    setter(c, "fmi2SetBoolean", vr, nvr, value, |c, v, x| c.fmu.set_boolean(v, x))
 }
 
 #[no_mangle]
@@ -666,7 +714,7 @@ pub unsafe extern "C" fn fmi2DoStep(
     noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
 ) -> fmi2Status {
     let _ = noSetFMUStatePriorToCurrentPoint; // states are cheap: nothing to release
-    with(c, "fmi2DoStep", |comp| comp.fmu.do_step(currentCommunicationPoint, communicationStepSize))
+    with(c, "fmi2DoStep", |comp| hot!(comp, |f| f.do_step(currentCommunicationPoint, communicationStepSize)))
 }
 
 const DO_STEP_STATUS: i32 = 0;
@@ -734,7 +782,7 @@ pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, s: StatusKindArg,
 /// Register an instance as fmi2Instantiate would (unit tests of the C boundary with test models).
 #[cfg(test)]
 pub(crate) fn register_for_test(fmu: Box<dyn Fmu>) -> fmi2Component {
-    let ptr = Box::into_raw(Box::new(Component { fmu, states: Vec::new() })) as fmi2Component;
+    let ptr = Box::into_raw(Box::new(Component { fmu, model: Concrete::Other, states: Vec::new() })) as fmi2Component;
     register(ptr);
     ptr
 }

@@ -686,6 +686,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
         self.finish(func, r)
     }
 
+    #[inline]
     fn get_real(&mut self, vr: &[u32], out: &mut [f64]) -> fmi2Status {
         if self.get_real_fast(vr, out) {
             return fmi2Status::Ok;
@@ -709,6 +710,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
         })
     }
 
+    #[inline]
     fn set_real(&mut self, vr: &[u32], values: &[f64]) -> fmi2Status {
         if self.set_real_fast(vr, values) {
             return fmi2Status::Ok;
@@ -735,6 +737,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
         self.finish(func, r)
     }
 
+    #[inline]
     fn do_step(&mut self, t: f64, h: f64) -> fmi2Status {
         if let Some(status) = self.do_one_sample(t, h) {
             return status;

@@ -27,11 +27,14 @@ pub struct ModelEntry {
     pub info: fn() -> ModelInfo,
     pub guid: fn() -> String,
     pub create: fn(Logger) -> Box<dyn Fmu>,
+    /// `TypeId` of the model `M` (`create` makes an `Instance<M>`): lets the C layer call the
+    /// per-step functions of the models it knows without dynamic dispatch.
+    pub type_id: fn() -> std::any::TypeId,
 }
 
 impl ModelEntry {
     pub const fn of<M: FmuModel>() -> Self {
-        ModelEntry { info: M::info, guid: guid_of::<M>, create: create::<M> }
+        ModelEntry { info: M::info, guid: guid_of::<M>, create: create::<M>, type_id: std::any::TypeId::of::<M> }
     }
 }
 
