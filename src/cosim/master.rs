@@ -41,6 +41,9 @@ struct Op {
     set: SetFn,
     start: usize,
     len: usize,
+    /// `Some(first)` when the op's value-table slots are `first..first + len` (the usual case):
+    /// the FMU then reads or writes the value table directly, without the copy through `buf`.
+    direct: Option<usize>,
 }
 
 type Comp = fmi_rs::fmi2::types::fmi2Component;
@@ -364,6 +367,10 @@ impl Master {
                 arenas.buf.push(0.0);
             }
             let (comp, api) = instances[inst].raw();
+            let contiguous = pairs
+                .iter()
+                .enumerate()
+                .all(|(k, &(_, slot))| slot == pairs[0].1 + k);
             Op {
                 kind,
                 inst,
@@ -372,6 +379,7 @@ impl Master {
                 set: api.set_real,
                 start,
                 len: pairs.len(),
+                direct: (contiguous && !pairs.is_empty()).then(|| pairs[0].1),
             }
         };
         let mut ops = Vec::new();
@@ -531,21 +539,42 @@ impl Master {
                 &a.slots[range.clone()],
                 &mut a.buf[range],
             );
-            // SAFETY: vrs and buf have op.len elements; the component is alive (see `step`).
-            let s = match op.kind {
-                OpKind::Set => {
-                    for (b, &s) in buf.iter_mut().zip(slots) {
-                        *b = self.slots[s];
+            // SAFETY: vrs and buf have op.len elements, and so has slots[first..] for a direct op
+            // (checked when the plan was made; `slots` never changes length); the component is
+            // alive (see `step`).
+            let s = match (op.kind, op.direct) {
+                (OpKind::Set, Some(first)) => unsafe {
+                    (op.set)(
+                        op.comp,
+                        vrs.as_ptr(),
+                        vrs.len(),
+                        self.slots.as_ptr().add(first),
+                    )
+                },
+                (OpKind::Get, Some(first)) => unsafe {
+                    (op.get)(
+                        op.comp,
+                        vrs.as_ptr(),
+                        vrs.len(),
+                        self.slots.as_mut_ptr().add(first),
+                    )
+                },
+                (kind, None) => match kind {
+                    OpKind::Set => {
+                        for (b, &s) in buf.iter_mut().zip(slots) {
+                            *b = self.slots[s];
+                        }
+                        unsafe { (op.set)(op.comp, vrs.as_ptr(), vrs.len(), buf.as_ptr()) }
                     }
-                    unsafe { (op.set)(op.comp, vrs.as_ptr(), vrs.len(), buf.as_ptr()) }
-                }
-                OpKind::Get => {
-                    let s = unsafe { (op.get)(op.comp, vrs.as_ptr(), vrs.len(), buf.as_mut_ptr()) };
-                    for (&b, &s) in buf.iter().zip(slots) {
-                        self.slots[s] = b;
+                    OpKind::Get => {
+                        let s =
+                            unsafe { (op.get)(op.comp, vrs.as_ptr(), vrs.len(), buf.as_mut_ptr()) };
+                        for (&b, &s) in buf.iter().zip(slots) {
+                            self.slots[s] = b;
+                        }
+                        s
                     }
-                    s
-                }
+                },
             };
             if (s as u32) > 1 {
                 let call = if op.kind == OpKind::Set {
