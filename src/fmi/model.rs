@@ -105,8 +105,8 @@ pub trait FmuModel: Clone + Serialize + DeserializeOwned + 'static {
     /// Write the outputs at the current communication point into `values`. Must not change the
     /// model's observable state: the host may read the outputs several times, or change inputs and
     /// read again, and [`FmuModel::step`] must then advance as if `outputs` had not been called.
-    /// `&mut self` only so that a model can keep a scratch copy instead of allocating one per
-    /// call (this runs on every fmi2Get of an output).
+    /// `&mut self` only so that a model can cache what it computed for the step to reuse (the
+    /// controller keeps the evaluated, uncommitted sample; this runs on every fmi2Get of an output).
     fn outputs(&mut self, values: &mut Values) -> Result<(), ModelError>;
 
     /// Advance one sample period with the inputs in `values` held.
