@@ -13,7 +13,7 @@
 //! a few atomics ([`is_live`]); messages are only formatted when a call fails or logAll is on.
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
-use std::any::Any;
+use std::any::{Any, TypeId};
 use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -24,9 +24,10 @@ use fmi_rs::fmi2::types::{
     fmi2String, fmi2ValueReference,
 };
 
-use super::instance::Fmu;
+use super::instance::{Fmu, Instance};
 use super::logger::{Logger, VariadicLogger};
 use super::state::Call;
+use crate::fmus::{EpaController, EpaPlant};
 
 /// `fmi2Type` as received from C: an int that may hold any value (a Rust enum must not).
 #[repr(transparent)]
@@ -41,8 +42,55 @@ pub struct StatusKindArg(pub i32);
 /// One instance as the host holds it.
 struct Component {
     fmu: Box<dyn Fmu>,
+    /// Which concrete `Instance<M>` `fmu` is, for [`hot!`].
+    model: Concrete,
     /// FMU states made by this instance and not yet freed (freed with the instance).
     states: Vec<*mut StateBox>,
+}
+
+/// The models of this binary whose fmi2GetReal/SetReal/DoStep are called without dynamic
+/// dispatch (so the instance's fast path is inlined into the entry point); `Other` (test
+/// models) goes through the vtable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Concrete {
+    Controller,
+    Plant,
+    Other,
+}
+
+impl Concrete {
+    fn of(type_id: TypeId) -> Concrete {
+        if type_id == TypeId::of::<EpaController>() {
+            Concrete::Controller
+        } else if type_id == TypeId::of::<EpaPlant>() {
+            Concrete::Plant
+        } else {
+            Concrete::Other
+        }
+    }
+}
+
+/// `$body` with `$f` bound to the instance behind `$comp`, as its concrete type when known.
+macro_rules! hot {
+    ($comp:expr, |$f:ident| $body:expr) => {
+        match $comp.model {
+            // SAFETY: `model` was set from the TypeId of the model that `create` instantiated, so
+            // the box holds exactly an `Instance<EpaController>` (resp. `Instance<EpaPlant>`);
+            // dropping the vtable of the fat pointer leaves the address of that instance.
+            Concrete::Controller => {
+                let $f = unsafe { &mut *(&mut *$comp.fmu as *mut dyn Fmu as *mut Instance<EpaController>) };
+                $body
+            }
+            Concrete::Plant => {
+                let $f = unsafe { &mut *(&mut *$comp.fmu as *mut dyn Fmu as *mut Instance<EpaPlant>) };
+                $body
+            }
+            Concrete::Other => {
+                let $f = &mut *$comp.fmu;
+                $body
+            }
+        }
+    };
 }
 
 struct StateBox {
@@ -107,13 +155,20 @@ fn unregister(c: fmi2Component) -> bool {
 /// Whether `c` is a live instance of this library: a scan of the used slots (no lock; the
 /// standard forbids concurrent calls on one instance, so a racing fmi2FreeInstance of `c` itself
 /// is the host's bug), and the locked overflow list only when more than [`SLOTS`] instances live.
+#[inline(always)]
 fn is_live(c: fmi2Component) -> bool {
     let p = c as usize;
     let high = HIGH.load(Ordering::Acquire);
     if SLOT[..high.min(SLOTS)].iter().any(|s| s.load(Ordering::Acquire) == p) {
         return true;
     }
-    OVERFLOW_LEN.load(Ordering::Acquire) != 0 && registry().contains(&p)
+    OVERFLOW_LEN.load(Ordering::Acquire) != 0 && in_overflow(p)
+}
+
+#[cold]
+#[inline(never)]
+fn in_overflow(p: usize) -> bool {
+    registry().contains(&p)
 }
 
 fn panic_text(p: &(dyn Any + Send)) -> String {
@@ -126,25 +181,37 @@ fn panic_text(p: &(dyn Any + Send)) -> String {
     }
 }
 
-/// Run `f` on the live instance `c`, catching panics.
+/// Run `f` on the live instance `c`, catching panics. Inlined into every entry point; what
+/// only failures need (messages, the panic report) is out of line, so the hot path stays short.
+#[inline(always)]
 fn with(c: fmi2Component, func: &str, f: impl FnOnce(&mut Component) -> fmi2Status) -> fmi2Status {
     if c.is_null() {
         return fmi2Status::Error;
     }
     if !is_live(c) {
-        eprintln!("{func}: {c:p} is not a live instance of this FMU (never instantiated, or already freed)");
-        return fmi2Status::Error;
+        return not_live(func, c);
     }
     let ptr = c as *mut Component;
     // SAFETY: `c` came from fmi2Instantiate (it is in the registry) and has not been freed.
     match catch_unwind(AssertUnwindSafe(|| f(unsafe { &mut *ptr }))) {
         Ok(s) => s,
-        Err(p) => {
-            let text = panic_text(p.as_ref());
-            // SAFETY: as above; the closure holding the first borrow has ended.
-            catch_unwind(AssertUnwindSafe(|| unsafe { &mut *ptr }.fmu.on_panic(func, &text))).unwrap_or(fmi2Status::Error)
-        }
+        Err(p) => panicked(ptr, func, p),
     }
+}
+
+#[cold]
+#[inline(never)]
+fn not_live(func: &str, c: fmi2Component) -> fmi2Status {
+    eprintln!("{func}: {c:p} is not a live instance of this FMU (never instantiated, or already freed)");
+    fmi2Status::Error
+}
+
+#[cold]
+#[inline(never)]
+fn panicked(ptr: *mut Component, func: &str, p: Box<dyn Any + Send>) -> fmi2Status {
+    let text = panic_text(p.as_ref());
+    // SAFETY: `ptr` is live (checked by `with`); the closure holding the first borrow has ended.
+    catch_unwind(AssertUnwindSafe(|| unsafe { &mut *ptr }.fmu.on_panic(func, &text))).unwrap_or(fmi2Status::Error)
 }
 
 /// A C array as a slice; `None` when it is NULL with a non-zero length.
@@ -176,6 +243,8 @@ unsafe fn text(s: fmi2String) -> Option<String> {
     }
 }
 
+#[cold]
+#[inline(never)]
 fn null_arg(comp: &mut Component, func: &str, arg: &str, n: usize) -> fmi2Status {
     comp.fmu.fail(func, &format!("argument {arg} is NULL (with {n} element(s) expected)"))
 }
@@ -258,7 +327,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             ));
             return std::ptr::null_mut();
         };
-        let comp = Box::new(Component { fmu: (entry.create)(log), states: Vec::new() });
+        let comp = Box::new(Component { fmu: (entry.create)(log), model: Concrete::of((entry.type_id)()), states: Vec::new() });
         let ptr = Box::into_raw(comp) as fmi2Component;
         register(ptr);
         ptr
@@ -332,64 +401,66 @@ pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
 
 // Written out (no macro) so that cbindgen sees every exported function.
 
+#[inline(always)]
 unsafe fn getter<T>(
     c: fmi2Component,
     func: &str,
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *mut T,
-    get: impl FnOnce(&mut dyn Fmu, &[u32], &mut [T]) -> fmi2Status,
+    get: impl FnOnce(&mut Component, &[u32], &mut [T]) -> fmi2Status,
 ) -> fmi2Status {
     with(c, func, |comp| {
         let Some(vr) = slice(vr, nvr) else { return null_arg(comp, func, "vr", nvr) };
         let Some(out) = slice_mut(value, nvr) else { return null_arg(comp, func, "value", nvr) };
-        get(comp.fmu.as_mut(), vr, out)
+        get(comp, vr, out)
     })
 }
 
+#[inline(always)]
 unsafe fn setter<T>(
     c: fmi2Component,
     func: &str,
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *const T,
-    set: impl FnOnce(&mut dyn Fmu, &[u32], &[T]) -> fmi2Status,
+    set: impl FnOnce(&mut Component, &[u32], &[T]) -> fmi2Status,
 ) -> fmi2Status {
     with(c, func, |comp| {
         let Some(vr) = slice(vr, nvr) else { return null_arg(comp, func, "vr", nvr) };
         let Some(vals) = slice(value, nvr) else { return null_arg(comp, func, "value", nvr) };
-        set(comp.fmu.as_mut(), vr, vals)
+        set(comp, vr, vals)
     })
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Real) -> fmi2Status {
-    getter(c, "fmi2GetReal", vr, nvr, value, |f, v, o| f.get_real(v, o))
+    getter(c, "fmi2GetReal", vr, nvr, value, |c, v, o| hot!(c, |f| f.get_real(v, o)))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Integer) -> fmi2Status {
-    getter(c, "fmi2GetInteger", vr, nvr, value, |f, v, o| f.get_integer(v, o))
+    getter(c, "fmi2GetInteger", vr, nvr, value, |c, v, o| c.fmu.get_integer(v, o))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Boolean) -> fmi2Status {
-    getter(c, "fmi2GetBoolean", vr, nvr, value, |f, v, o| f.get_boolean(v, o))
+    getter(c, "fmi2GetBoolean", vr, nvr, value, |c, v, o| c.fmu.get_boolean(v, o))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Real) -> fmi2Status {
-    setter(c, "fmi2SetReal", vr, nvr, value, |f, v, x| f.set_real(v, x))
+    setter(c, "fmi2SetReal", vr, nvr, value, |c, v, x| hot!(c, |f| f.set_real(v, x)))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Integer) -> fmi2Status {
-    setter(c, "fmi2SetInteger", vr, nvr, value, |f, v, x| f.set_integer(v, x))
+    setter(c, "fmi2SetInteger", vr, nvr, value, |c, v, x| c.fmu.set_integer(v, x))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Boolean) -> fmi2Status {
-    setter(c, "fmi2SetBoolean", vr, nvr, value, |f, v, x| f.set_boolean(v, x))
+    setter(c, "fmi2SetBoolean", vr, nvr, value, |c, v, x| c.fmu.set_boolean(v, x))
 }
 
 #[no_mangle]
@@ -643,7 +714,7 @@ pub unsafe extern "C" fn fmi2DoStep(
     noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
 ) -> fmi2Status {
     let _ = noSetFMUStatePriorToCurrentPoint; // states are cheap: nothing to release
-    with(c, "fmi2DoStep", |comp| comp.fmu.do_step(currentCommunicationPoint, communicationStepSize))
+    with(c, "fmi2DoStep", |comp| hot!(comp, |f| f.do_step(currentCommunicationPoint, communicationStepSize)))
 }
 
 const DO_STEP_STATUS: i32 = 0;
@@ -711,7 +782,7 @@ pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, s: StatusKindArg,
 /// Register an instance as fmi2Instantiate would (unit tests of the C boundary with test models).
 #[cfg(test)]
 pub(crate) fn register_for_test(fmu: Box<dyn Fmu>) -> fmi2Component {
-    let ptr = Box::into_raw(Box::new(Component { fmu, states: Vec::new() })) as fmi2Component;
+    let ptr = Box::into_raw(Box::new(Component { fmu, model: Concrete::Other, states: Vec::new() })) as fmi2Component;
     register(ptr);
     ptr
 }
