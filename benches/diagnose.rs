@@ -45,4 +45,18 @@ fn main() {
     }
     times.sort_by(f64::total_cmp);
     println!("diagnose 40 s recording, all candidates: median {:.2} s (target < 10 s on 2 cores)", times[1]);
+    // Peer in the same run: one 0.5 s-ahead prediction pass of the plain model over the recording
+    // (what every candidate evaluation repeats), so the ratio says how many passes a diagnosis costs.
+    let plain = epa::model::augmented::AugmentedModel::from_file(&model).expect("model");
+    let passes = 20;
+    let t = Instant::now();
+    for _ in 0..passes {
+        std::hint::black_box(plain.predict(&rec.u, &rec.y, 50));
+    }
+    let pass = t.elapsed().as_secs_f64() / passes as f64;
+    println!(
+        "peer: one 50-step-ahead prediction pass of the plain model {:.2} ms; diagnosis = {:.0} passes",
+        1e3 * pass,
+        times[1] / pass
+    );
 }
