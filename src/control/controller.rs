@@ -204,10 +204,7 @@ enum Sample {
 /// Shift a newest-first history by one and put `v` in front (no allocation).
 #[inline]
 fn push(hist: &mut [f64], v: f64) {
-    if !hist.is_empty() {
-        hist.rotate_right(1);
-        hist[0] = v;
-    }
+    crate::model::push_front(hist, v);
 }
 
 #[cfg(test)]

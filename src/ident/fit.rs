@@ -43,10 +43,7 @@ pub fn free_run_from(model: &Hammerstein, u: &[f64], y: &[f64], y0: f64, start: 
             *slot = model.deadzone.apply(u[t - 1 - i]);
         }
         let next = model.arx.next_output(&yw, &uw);
-        if na > 0 {
-            yw.rotate_right(1);
-            yw[0] = next;
-        }
+        crate::model::push_front(&mut yw, next);
         out[t] = next + y0;
     }
     out

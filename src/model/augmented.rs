@@ -363,7 +363,7 @@ impl Plant for AugmentedSim {
 
     fn step(&mut self, u: f64) {
         let clipped = self.chain.clip(u);
-        shift_in(&mut self.u_past, clipped);
+        super::push_front(&mut self.u_past, clipped);
         let v = match self.chain.delay {
             None => self.u_past[0],
             Some((m, f)) => (1.0 - f) * self.u_past[m] + f * self.u_past[m + 1],
@@ -435,19 +435,6 @@ struct State {
     b: f64,
     /// Friction: dead-zone output integrated while stuck (V·s).
     charge: f64,
-}
-
-/// Push `v` in front of a short newest-first history, dropping the oldest. An element loop, not
-/// `rotate_right`: these histories hold 1–6 values and the memmove call dominated the step.
-#[inline]
-fn shift_in(h: &mut [f64], v: f64) {
-    if h.is_empty() {
-        return;
-    }
-    for i in (1..h.len()).rev() {
-        h[i] = h[i - 1];
-    }
-    h[0] = v;
 }
 
 impl Chain {
@@ -604,12 +591,12 @@ impl Chain {
             *a = [d, a[0], out, a[2]];
             d = out;
         }
-        shift_in(&mut s.ud, d);
+        super::push_front(&mut s.ud, d);
         let mut xn = self.m.arx.next_output(&s.x, &s.ud);
         if let Some((lo, hi)) = self.stop {
             xn = xn.clamp(lo, hi);
         }
-        shift_in(&mut s.x, xn);
+        super::push_front(&mut s.x, xn);
         let h = 0.5 * self.play;
         if h > 0.0 {
             if xn - h > s.b {

@@ -112,11 +112,9 @@ impl Plant for HammersteinSim {
     }
 
     fn step(&mut self, u: f64) {
-        self.u_hist.rotate_right(1);
-        self.u_hist[0] = self.model.deadzone.apply(u);
+        super::push_front(&mut self.u_hist, self.model.deadzone.apply(u));
         let y = self.model.arx.next_output(&self.y_hist, &self.u_hist);
-        self.y_hist.rotate_right(1);
-        self.y_hist[0] = y;
+        super::push_front(&mut self.y_hist, y);
     }
 
     fn ts(&self) -> f64 {

@@ -33,3 +33,17 @@ impl ModelError {
         ModelError::InFile { file: path.display().to_string(), inner: Box::new(self) }
     }
 }
+
+/// Push `v` in front of a short newest-first history, dropping the oldest (no-op when empty).
+/// An element loop, not `rotate_right`: these histories hold 1–6 values, and the memmove call
+/// `rotate_right` makes dominated the models' and the controller's per-sample step.
+#[inline]
+pub(crate) fn push_front(hist: &mut [f64], v: f64) {
+    if hist.is_empty() {
+        return;
+    }
+    for i in (1..hist.len()).rev() {
+        hist[i] = hist[i - 1];
+    }
+    hist[0] = v;
+}
