@@ -2,8 +2,8 @@
 //! identified on the healthy rig, the rig then changed, and a closed-loop step test of both signs
 //! is diagnosed. Diagnosis sees only the model file and the step-test recording.
 //!
-//! What is asserted, over seeds 1–3: a clean rig gives no finding; with a concealed effect the top
-//! finding, whenever there is one, names that effect (never another), its fitted parameter lies
+//! What is asserted, over seeds 1–3: a clean rig gives no finding; with a concealed effect every
+//! finding, whenever there is one, names that effect (never another), the top one's parameter lies
 //! within the stated tolerance of the rig's truth, and the held-out 0.5 s-ahead fit improves; and
 //! the effect is named on at least the stated number of seeds (the rest stay silent).
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
@@ -43,7 +43,8 @@ fn named_or_silent(spec: &str, effect: &str, param: &str, truth: std::ops::Range
         let value = top.parameters.iter().find(|p| p.name == param).map_or(f64::NAN, |p| p.value);
         let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
         eprintln!("{spec} seed {seed}: top {} {param} = {value:.4} (truth {truth:?}); 0.5 s RMS {before:.4} → {after:.4} m", top.effect);
-        assert_eq!(top.effect, effect, "{spec} seed {seed}: misnamed");
+        let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
+        assert!(names.iter().all(|n| *n == effect), "{spec} seed {seed}: findings {names:?}, expected only {effect}");
         assert!(truth.contains(&value), "{spec} seed {seed}: {param} = {value}, truth {truth:?}");
         assert!(after < before, "{spec} seed {seed}: held-out fit did not improve ({before} → {after})");
         named += 1;

@@ -513,27 +513,29 @@ fn localise(
     let lag = locate::lag_structure(e_one, ud, idx, ts, m.base.arx.nk);
     let rms = signals::rms(e_short, idx);
     let h = k_short as f64 * ts;
-    let mut text = vec![format!(
-        "The {h:.2} s-ahead residual of the model (RMS {:.3} mm) concentrates in {} time windows covering {} of \
-         the time but {} of its energy{}.",
-        rms * 1e3,
-        windows.len(),
-        locate::pct(window_time_share),
-        locate::pct(window_energy_share),
-        if windows.is_empty() {
-            String::new()
-        } else {
-            format!(
-                "; the largest: {}",
-                windows
-                    .iter()
-                    .take(3)
-                    .map(|w| format!("{:.2}–{:.2} s ({})", w.start_s, w.end_s, locate::pct(w.energy_share)))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )
-        }
-    )];
+    let mut text = vec![if windows.is_empty() {
+        format!(
+            "The {h:.2} s-ahead residual of the model (RMS {:.3} mm) is spread over the recording: no time window \
+             stands out.",
+            rms * 1e3
+        )
+    } else {
+        format!(
+            "The {h:.2} s-ahead residual of the model (RMS {:.3} mm) concentrates in {} time window{} covering {} of \
+             the time but {} of its energy; the largest: {}.",
+            rms * 1e3,
+            windows.len(),
+            if windows.len() == 1 { "" } else { "s" },
+            locate::pct(window_time_share),
+            locate::pct(window_energy_share),
+            windows
+                .iter()
+                .take(3)
+                .map(|w| format!("{:.2}–{:.2} s ({})", w.start_s, w.end_s, locate::pct(w.energy_share)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    }];
     for s in locate::concentrated(&regimes, 1.5).into_iter().take(3) {
         text.push(format!("{}.", capitalise(&locate::regime_sentence("residual energy", s))));
     }

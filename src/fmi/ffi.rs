@@ -171,6 +171,15 @@ fn in_overflow(p: usize) -> bool {
     registry().contains(&p)
 }
 
+/// A line on stderr for the host's developer when there is no logger to reach (no instance, or
+/// no callbacks). `writeln!` rather than `eprintln!`: a closed stderr must not panic inside an
+/// `extern "C"` function.
+#[cold]
+fn stderr_line(args: std::fmt::Arguments) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "{args}");
+}
+
 fn panic_text(p: &(dyn Any + Send)) -> String {
     if let Some(s) = p.downcast_ref::<&str>() {
         (*s).to_string()
@@ -202,7 +211,7 @@ fn with(c: fmi2Component, func: &str, f: impl FnOnce(&mut Component) -> fmi2Stat
 #[cold]
 #[inline(never)]
 fn not_live(func: &str, c: fmi2Component) -> fmi2Status {
-    eprintln!("{func}: {c:p} is not a live instance of this FMU (never instantiated, or already freed)");
+    stderr_line(format_args!("{func}: {c:p} is not a live instance of this FMU (never instantiated, or already freed)"));
     fmi2Status::Error
 }
 
@@ -295,7 +304,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
     let _ = (fmuResourceLocation, visible); // no resources; NULL is accepted (libcosim passes NULL)
     let r = catch_unwind(AssertUnwindSafe(|| {
         if functions.is_null() {
-            eprintln!("fmi2Instantiate: the callback functions pointer is NULL");
+            stderr_line(format_args!("fmi2Instantiate: the callback functions pointer is NULL"));
             return std::ptr::null_mut();
         }
         // Read the logger as a nullable pointer of the header's (variadic) type: a host may pass NULL.
@@ -333,7 +342,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         ptr
     }));
     r.unwrap_or_else(|p| {
-        eprintln!("fmi2Instantiate: internal error (panic: {})", panic_text(p.as_ref()));
+        stderr_line(format_args!("fmi2Instantiate: internal error (panic: {})", panic_text(p.as_ref())));
         std::ptr::null_mut()
     })
 }
@@ -345,7 +354,7 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     }
     let removed = unregister(c);
     if !removed {
-        eprintln!("fmi2FreeInstance: {c:p} is not a live instance of this FMU (already freed?); ignored");
+        stderr_line(format_args!("fmi2FreeInstance: {c:p} is not a live instance of this FMU (already freed?); ignored"));
         return;
     }
     let _ = catch_unwind(AssertUnwindSafe(|| {

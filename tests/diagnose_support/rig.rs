@@ -20,7 +20,8 @@ use rand_chacha::ChaCha8Rng;
 pub const IDENT_S: f64 = 40.0;
 pub const STEPS_S: f64 = 36.0;
 
-/// Step levels inside [0.08, 0.42] m of the 0.5 m stroke, both directions, held `hold` s.
+/// Random steps of 30–120 mm, both directions, from 0.25 m, turned back towards the middle
+/// beyond [0.16, 0.34] m (levels stay inside (0.04, 0.46) m of the 0.5 m stroke); each held `hold` s.
 pub fn steps(seed: u64, ts: f64, duration: f64, hold: f64) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(7919) ^ 0xabc);
     let n = (duration / ts).round() as usize;
@@ -38,9 +39,8 @@ pub fn steps(seed: u64, ts: f64, duration: f64, hold: f64) -> Vec<f64> {
     r
 }
 
-/// Identification settings of the proofs: third-order ARX, so the model holds the rig's air-spring
-/// resonance (the second-order default cannot, and diagnosis then rightly reports it as missing
-/// air compressibility on every recording).
+/// Identification settings of the proofs: third-order ARX (the integrator and the rig's air-spring
+/// resonance) with three B taps (the valve's spool lag), so a clean rig leaves less to explain.
 pub fn ident_config() -> IdentConfig {
     IdentConfig { na: 3, nb: 3, ..IdentConfig::default() }
 }
