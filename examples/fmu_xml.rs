@@ -15,7 +15,7 @@ fn main() -> anyhow::Result<()> {
         [] => {
             let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("modelDescription");
             for m in MODELS {
-                let info = (m.info)();
+                let info = m.info();
                 let path = dir.join(format!("{}.xml", info.identifier));
                 std::fs::write(&path, xml::model_description(&info))?;
                 println!("wrote {}", path.display());
@@ -23,7 +23,7 @@ fn main() -> anyhow::Result<()> {
         }
         [flag, dir] if flag == "--stage" => {
             for m in MODELS {
-                let info = (m.info)();
+                let info = m.info();
                 let root = PathBuf::from(dir).join(info.identifier);
                 std::fs::create_dir_all(root.join("documentation"))?;
                 std::fs::write(root.join("modelDescription.xml"), xml::model_description(&info))?;

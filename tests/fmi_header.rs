@@ -184,7 +184,7 @@ fn a_c_host_runs_the_plant_and_receives_the_reasons() {
     let out = gcc(&["-std=c99", "-Wall", "-Werror", &inc, src.to_str().unwrap(), "-o", exe.to_str().unwrap(), &l, &rpath, "-lepa"]);
     assert!(out.status.success(), "gcc: {}", String::from_utf8_lossy(&out.stderr));
 
-    let guid = epa::fmi::xml::guid(&(epa::fmus::MODELS.iter().find(|m| (m.info)().identifier == "EpaPlant").unwrap().info)());
+    let guid = epa::fmus::MODELS.iter().find(|m| m.info().identifier == "EpaPlant").unwrap().guid();
     let run = Command::new(&exe).arg(&guid).output().unwrap();
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(run.status.success(), "host exited with {:?}\n{stdout}", run.status.code());

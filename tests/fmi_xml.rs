@@ -11,7 +11,7 @@ use quick_xml::events::Event;
 fn committed_xml_matches_the_generated_one() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("modelDescription");
     for m in MODELS {
-        let info = (m.info)();
+        let info = m.info();
         let path = dir.join(format!("{}.xml", info.identifier));
         let committed = std::fs::read_to_string(&path).unwrap_or_default();
         assert!(
@@ -25,7 +25,7 @@ fn committed_xml_matches_the_generated_one() {
 #[test]
 fn xml_is_well_formed_and_indices_point_at_the_right_variables() {
     for m in MODELS {
-        let info = (m.info)();
+        let info = m.info();
         let text = xml::model_description(&info);
         let mut reader = quick_xml::Reader::from_str(&text);
         let mut names = Vec::new();
@@ -46,7 +46,7 @@ fn xml_is_well_formed_and_indices_point_at_the_right_variables() {
                         "ScalarVariable" => names.push(attr("name").unwrap()),
                         "Outputs" => in_outputs = true,
                         "Unknown" if in_outputs => outputs.push(attr("index").unwrap().parse::<usize>().unwrap()),
-                        "fmiModelDescription" => assert_eq!(attr("guid").unwrap(), (m.guid)()),
+                        "fmiModelDescription" => assert_eq!(attr("guid").unwrap(), m.guid()),
                         _ => {}
                     }
                 }
@@ -65,8 +65,8 @@ fn xml_is_well_formed_and_indices_point_at_the_right_variables() {
 #[test]
 fn controller_u_has_direct_feedthrough_and_plant_y_has_none() {
     let text = |id: &str| {
-        let m = MODELS.iter().find(|m| (m.info)().identifier == id).unwrap();
-        xml::model_description(&(m.info)())
+        let m = MODELS.iter().find(|m| m.info().identifier == id).unwrap();
+        xml::model_description(&m.info())
     };
     // Controller: r = 1, y = 2, u = 3.
     assert!(text("EpaController").contains("<Outputs>\n      <Unknown index=\"3\" dependencies=\"1 2\"/>"));

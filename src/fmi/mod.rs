@@ -22,19 +22,31 @@ pub use model::{DefaultExperiment, EnumItem, EnumType, FmuModel, ModelError, Mod
 pub use state::ModelState;
 pub use variables::{Causality, Deps, Initial, Kind, Value, Values, Variability, Variable};
 
-/// One entry of the model table that `fmi2Instantiate` searches by GUID.
+/// One entry of the model table that `fmi2Instantiate` searches by GUID. Built only by
+/// [`ModelEntry::of`] (the fields are private to the crate): the C layer's unchecked cast of an
+/// instance to `Instance<M>` is sound only because `type_id` and `create` come from the same `M`.
 pub struct ModelEntry {
-    pub info: fn() -> ModelInfo,
-    pub guid: fn() -> String,
-    pub create: fn(Logger) -> Box<dyn Fmu>,
+    pub(crate) info: fn() -> ModelInfo,
+    pub(crate) guid: fn() -> String,
+    pub(crate) create: fn(Logger) -> Box<dyn Fmu>,
     /// `TypeId` of the model `M` (`create` makes an `Instance<M>`): lets the C layer call the
     /// per-step functions of the models it knows without dynamic dispatch.
-    pub type_id: fn() -> std::any::TypeId,
+    pub(crate) type_id: fn() -> std::any::TypeId,
 }
 
 impl ModelEntry {
     pub const fn of<M: FmuModel>() -> Self {
         ModelEntry { info: M::info, guid: guid_of::<M>, create: create::<M>, type_id: std::any::TypeId::of::<M> }
+    }
+
+    /// The model's description (identifier, variables, …).
+    pub fn info(&self) -> ModelInfo {
+        (self.info)()
+    }
+
+    /// The model's GUID (derived from its description).
+    pub fn guid(&self) -> String {
+        (self.guid)()
     }
 }
 
