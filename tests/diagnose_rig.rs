@@ -5,7 +5,8 @@
 //! What is asserted, over seeds 1–3: a clean rig gives no finding; with a concealed effect every
 //! finding, whenever there is one, names that effect (never another), the top one's parameter lies
 //! within the stated tolerance of the rig's truth, and the held-out 0.5 s-ahead fit improves; and
-//! the effect is named on at least the stated number of seeds (the rest stay silent).
+//! the effect is named on at least the stated number of seeds (the rest stay silent). One test
+//! has two effects at once (dead time + direction asymmetry).
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
@@ -77,4 +78,39 @@ fn rig_direction_asymmetry_is_named_and_measured() {
 fn rig_end_stop_is_named_with_its_position() {
     // An elastic buffer (1e5 N/m) at 0.33 m: the piston presses up to ~10 mm into it at full force.
     named_or_silent("end_stop=0.33", "end_stop", "y_max_m", 0.328..=0.345, 2);
+}
+
+#[test]
+fn rig_dead_time_and_direction_asymmetry_together_are_both_named() {
+    // 30 ms of delay and a 30 % weaker extension side (conductance 0.7: asymmetry
+    // (0.7 − 1)/(0.7 + 1) = −0.176) at once. On every seed: no finding names a third effect and each
+    // finding improves the held-out fit; on at least 2 of 3 seeds both are named within tolerance.
+    let cfg = RigConfig::default();
+    let mut effects = Effects::none();
+    effects.parse_assignment("dead_time=0.03").unwrap();
+    effects.parse_assignment("direction_asymmetry=0.7").unwrap();
+    let runs: Vec<(u64, epa::diagnose::Diagnosis)> =
+        SEEDS.par_iter().map(|&seed| (seed, pipe::run(&pipe::record(&cfg, &effects, seed), seed).diagnosis)).collect();
+    let mut both = 0;
+    for (seed, d) in runs {
+        let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
+        eprintln!("seed {seed}: findings {names:?}");
+        assert!(
+            names.iter().all(|n| *n == "dead_time" || *n == "direction_asymmetry"),
+            "seed {seed}: findings {names:?} name an effect that is not there"
+        );
+        for f in &d.findings {
+            assert!(f.fit_after[1].rms_m < f.fit_before[1].rms_m, "seed {seed}: {} did not improve the fit", f.effect);
+        }
+        let value = |effect: &str, param: &str| {
+            d.findings.iter().find(|f| f.effect == effect)?.parameters.iter().find(|p| p.name == param).map(|p| p.value)
+        };
+        if let (Some(delay), Some(asym)) = (value("dead_time", "delay_s"), value("direction_asymmetry", "asymmetry")) {
+            eprintln!("seed {seed}: delay {delay:.4} s, asymmetry {asym:.3}");
+            assert!((0.025..=0.035).contains(&delay), "seed {seed}: delay {delay}");
+            assert!((-0.216..=-0.136).contains(&asym), "seed {seed}: asymmetry {asym}");
+            both += 1;
+        }
+    }
+    assert!(both >= 2, "both effects named on {both} of {} seeds, expected at least 2", SEEDS.len());
 }

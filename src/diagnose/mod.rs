@@ -30,7 +30,8 @@ use crate::recording::Recording;
 
 use candidates::{library, Context};
 use locate::{LagStructure, RegimeStat, Window};
-use select::{Problem, Round, Stage, Thresholds};
+use select::{Problem, Round, Stage};
+pub use select::Thresholds;
 
 pub const DIAGNOSIS_FORMAT: &str = "epa-diagnosis";
 pub const DIAGNOSIS_VERSION: u32 = 1;
@@ -419,12 +420,15 @@ pub fn diagnose(
                  error on the fit blocks; it is judged on the validation blocks against the stage before it: \
                  ΔBIC = n_eff·ln(SSE_before/SSE_after) − p·ln(n_eff), n_eff = validation samples / integrated \
                  autocorrelation time of the residual, p = the effect's fitted parameters. A finding needs \
-                 ΔBIC ≥ {} and a residual RMS reduction ≥ {:.0} % ({:.0} % for every later finding); greedy forward \
-                 selection, earlier effects re-fitted jointly with each new candidate.{}",
+                 ΔBIC ≥ {} and a residual RMS reduction ≥ {:.0} % ({:.0} % for every later finding, {:.0} % once the \
+                 residual RMS is below {}× the measurement noise); greedy forward selection, earlier effects \
+                 re-fitted jointly with each new candidate.{}",
                 k_long as f64 * ts,
                 opts.thresholds.min_delta_bic,
                 100.0 * opts.thresholds.min_rel_improvement,
                 100.0 * opts.thresholds.min_rel_improvement_later,
+                100.0 * opts.thresholds.min_rel_improvement_near_noise,
+                opts.thresholds.near_noise_factor,
                 if refit {
                     " The given ARX predicts this recording worse than one re-fitted by least squares on the fit \
                      blocks, so every stage (null included) re-fits the ARX with its effects in place."

@@ -23,17 +23,47 @@ pub struct Thresholds {
     pub min_delta_bic: f64,
     /// Least relative reduction of the validation residual RMS, for the first finding.
     pub min_rel_improvement: f64,
-    /// The same for every later finding. Higher, because once the main effect is modelled the
-    /// residual is near the noise floor, where the criterion's own artefacts (the smoothed initial
-    /// state, optimiser scatter) are worth 10–40 % of it.
+    /// The same for every later finding while the residual is still far above the measurement
+    /// noise (a real rig: the plain model's own error stays large after the main effect). Higher
+    /// than the first because a candidate can bend to that remaining model error: on clean and
+    /// single-effect rig recordings the wrong candidates cut up to ~18 % of it.
     pub min_rel_improvement_later: f64,
+    /// The same for a later finding once the residual is near the noise floor (RMS below
+    /// [`Self::near_noise_factor`] × the measurement noise): there the criterion's own artefacts
+    /// (the smoothed initial state, optimiser scatter) are worth 10–40 % of what is left.
+    pub min_rel_improvement_near_noise: f64,
+    /// "Near the noise floor" = validation residual RMS below this many times the measurement
+    /// noise. The criterion's floor for a perfect model is ~8× the noise (0.5 s ahead from a
+    /// smoothed state); 50× keeps a margin on both sides (a rig's plain model stays ≥ 200×).
+    pub near_noise_factor: f64,
     /// At most this many findings.
     pub max_findings: usize,
 }
 
 impl Default for Thresholds {
     fn default() -> Self {
-        Thresholds { min_delta_bic: 10.0, min_rel_improvement: 0.10, min_rel_improvement_later: 0.40, max_findings: 4 }
+        Thresholds {
+            min_delta_bic: 10.0,
+            min_rel_improvement: 0.10,
+            min_rel_improvement_later: 0.20,
+            min_rel_improvement_near_noise: 0.40,
+            near_noise_factor: 50.0,
+            max_findings: 4,
+        }
+    }
+}
+
+impl Thresholds {
+    /// Least relative improvement for the finding of round `round` (0 = first) on a stage whose
+    /// validation residual RMS is `base_rms`, with measurement noise `noise` (both m).
+    pub fn min_rel_for(&self, round: usize, base_rms: f64, noise: f64) -> f64 {
+        if round == 0 {
+            self.min_rel_improvement
+        } else if base_rms < self.near_noise_factor * noise {
+            self.min_rel_improvement_near_noise
+        } else {
+            self.min_rel_improvement_later
+        }
     }
 }
 
@@ -400,6 +430,7 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
             e[i] = p.y[i] - v;
         }
         let n_eff = effective_samples(&e, &p.val_idx);
+        let base_rms = (base_val_sse / p.val_idx.len().max(1) as f64).sqrt();
         let scored: Vec<Scored> = left
             .par_iter()
             .map(|c| {
@@ -416,7 +447,7 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
                 if delta_bic < th.min_delta_bic {
                     reasons.push(format!("ΔBIC {delta_bic:.1} < {}", th.min_delta_bic));
                 }
-                let min_rel = if r == 0 { th.min_rel_improvement } else { th.min_rel_improvement_later };
+                let min_rel = th.min_rel_for(r, base_rms, p.ctx.noise);
                 if rel_improvement < min_rel {
                     reasons.push(format!("residual RMS reduced by {:.1} % < {:.0} %", 100.0 * rel_improvement, 100.0 * min_rel));
                 }
