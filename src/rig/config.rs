@@ -89,8 +89,19 @@ pub struct RigConfig {
     /// Stribeck velocity (m/s): friction falls from stiction to Coulomb over this speed. 10 mm/s.
     pub stribeck_velocity_m_s: f64,
     /// Coulomb friction coefficient of the load's linear guide (-) (force μ·m_load·g).
-    /// 0.02: a plain/ball guide; it makes friction grow a little with the load.
+    /// 0.02: a plain/ball guide; it makes friction grow a little with the load. Plain-bushing
+    /// values (0.05–0.3, with or without stiction/viscous terms below) were tried for the paper's
+    /// "transients grow with load" and do not bring it with the default design (the 200 mm rise
+    /// falls with load at every μ: light loads limit-cycle in saturation), while μ ≥ 0.2 starts to
+    /// break the sse ordering and the < 1 mm overshoot; so the default stays low.
     pub guide_friction_coeff: f64,
+    /// Static (breakaway) friction of the guide relative to its Coulomb level (-), ≥ 1: breakaway
+    /// force `ratio·μ·m_load·g`, falling to μ·m_load·g over the seals' Stribeck velocity (the
+    /// same smoothing as the seals). 1.0: no guide stiction.
+    pub guide_stiction_ratio: f64,
+    /// Viscous friction of the guide per kg of load (N·s/m per kg): a lubricated slide's viscous
+    /// drag grows with the normal force that squeezes its film. 0: none.
+    pub guide_viscous_n_s_per_m_per_kg: f64,
     /// Coefficient of restitution at the hard end stops (-), in [0, 1). 0: the rubber cushions
     /// absorb the impact, the piston stays on the stop.
     pub restitution: f64,
@@ -148,6 +159,8 @@ impl Default for RigConfig {
             stiction_n: 26.0,
             stribeck_velocity_m_s: 0.01,
             guide_friction_coeff: 0.02,
+            guide_stiction_ratio: 1.0,
+            guide_viscous_n_s_per_m_per_kg: 0.0,
             restitution: 0.0,
             noise_std_m: 20e-6,
             quantization_m: 0.0,
@@ -224,7 +237,7 @@ impl RigConfig {
     /// Check every field; the first problem found is reported by name.
     pub fn validate(&self) -> Result<(), RigError> {
         use RigError as E;
-        let fields: [(&'static str, f64); 30] = [
+        let fields: [(&'static str, f64); 32] = [
             ("bore_m", self.bore_m),
             ("rod_m", self.rod_m),
             ("stroke_m", self.stroke_m),
@@ -250,6 +263,11 @@ impl RigConfig {
             ("stiction_n", self.stiction_n),
             ("stribeck_velocity_m_s", self.stribeck_velocity_m_s),
             ("guide_friction_coeff", self.guide_friction_coeff),
+            ("guide_stiction_ratio", self.guide_stiction_ratio),
+            (
+                "guide_viscous_n_s_per_m_per_kg",
+                self.guide_viscous_n_s_per_m_per_kg,
+            ),
             ("restitution", self.restitution),
             ("noise_std_m", self.noise_std_m),
             ("quantization_m", self.quantization_m),
@@ -286,6 +304,10 @@ impl RigConfig {
             ("viscous_n_s_per_m", self.viscous_n_s_per_m),
             ("coulomb_n", self.coulomb_n),
             ("guide_friction_coeff", self.guide_friction_coeff),
+            (
+                "guide_viscous_n_s_per_m_per_kg",
+                self.guide_viscous_n_s_per_m_per_kg,
+            ),
             ("spool_time_constant_s", self.spool_time_constant_s),
             ("noise_std_m", self.noise_std_m),
             ("quantization_m", self.quantization_m),
@@ -360,6 +382,13 @@ impl RigConfig {
                 "stiction_n",
                 self.stiction_n,
                 format!("must be ≥ coulomb_n = {}", self.coulomb_n),
+            ));
+        }
+        if self.guide_stiction_ratio < 1.0 {
+            return Err(E::config(
+                "guide_stiction_ratio",
+                self.guide_stiction_ratio,
+                "must be ≥ 1 (breakaway at least the sliding level)",
             ));
         }
         if !(0.0..1.0).contains(&self.restitution) {
@@ -448,5 +477,33 @@ impl RigConfig {
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn guide_friction_fields_are_checked_by_name() {
+        let bad = RigConfig {
+            guide_stiction_ratio: 0.9,
+            ..RigConfig::default()
+        };
+        match bad.validate() {
+            Err(RigError::Config { field, .. }) => assert_eq!(field, "guide_stiction_ratio"),
+            other => panic!("expected a guide_stiction_ratio error, got {other:?}"),
+        }
+        let bad = RigConfig {
+            guide_viscous_n_s_per_m_per_kg: -1.0,
+            ..RigConfig::default()
+        };
+        match bad.validate() {
+            Err(RigError::Config { field, .. }) => {
+                assert_eq!(field, "guide_viscous_n_s_per_m_per_kg")
+            }
+            other => panic!("expected a guide_viscous error, got {other:?}"),
+        }
+        assert!(RigConfig::default().validate().is_ok());
     }
 }

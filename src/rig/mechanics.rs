@@ -10,6 +10,18 @@
 
 use super::config::G_N;
 
+/// Friction of the load's guide per unit normal force (m_load·g): its levels scale with the load,
+/// so a load change changes them too.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct GuideFriction {
+    /// Coulomb coefficient μ (-).
+    pub(crate) coeff: f64,
+    /// Breakaway/Coulomb ratio (-), ≥ 1.
+    pub(crate) stiction_ratio: f64,
+    /// Viscous coefficient per kg of load (N·s/m/kg).
+    pub(crate) viscous_per_kg: f64,
+}
+
 /// Friction parameters of one sliding contact.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Friction {
@@ -60,7 +72,7 @@ pub(crate) struct Mechanics {
     m_piston: f64,
     pub(crate) m_load: f64,
     seal: Friction,
-    guide_coeff: f64,
+    guide: GuideFriction,
     half_play: f64,
     stroke: f64,
     restitution: f64,
@@ -73,7 +85,7 @@ impl Mechanics {
         m_piston: f64,
         m_load: f64,
         seal: Friction,
-        guide_coeff: f64,
+        guide: GuideFriction,
         play: f64,
         stroke: f64,
         restitution: f64,
@@ -86,7 +98,7 @@ impl Mechanics {
             m_piston,
             m_load,
             seal,
-            guide_coeff,
+            guide,
             half_play: 0.5 * play,
             stroke,
             restitution,
@@ -99,9 +111,18 @@ impl Mechanics {
         self.x + self.gap
     }
 
+    /// The guide's friction as a contact of the load's current mass (Stribeck smoothing of the
+    /// seals).
     #[inline]
-    fn guide_level(&self) -> f64 {
-        self.guide_coeff * self.m_load * G_N
+    fn guide_friction(&self) -> Friction {
+        // Same evaluation order as μ·m·g everywhere (bit-identical to the Coulomb-only guide).
+        let coulomb = self.guide.coeff * self.m_load * G_N;
+        Friction {
+            coulomb,
+            stiction: coulomb * self.guide.stiction_ratio,
+            stribeck_v: self.seal.stribeck_v,
+            viscous: self.guide.viscous_per_kg * self.m_load,
+        }
     }
 
     /// Advance by `h` with the drive force `force` on the piston (pressures, atmosphere,
@@ -109,6 +130,8 @@ impl Mechanics {
     #[inline]
     pub(crate) fn step(&mut self, force: f64, h: f64) -> f64 {
         let seal_level = self.seal.level(self.v);
+        let guide = self.guide_friction();
+        let viscous = self.seal.viscous + guide.viscous;
         let (mut v_new, gap_new, coupled) = if self.half_play == 0.0 {
             let m = self.m_piston + self.m_load;
             let v = friction_step(
@@ -116,8 +139,8 @@ impl Mechanics {
                 self.v,
                 force,
                 h,
-                seal_level + self.guide_level(),
-                self.seal.viscous,
+                seal_level + guide.level(self.v),
+                viscous,
             );
             (v, 0.0, true)
         } else {
@@ -129,20 +152,20 @@ impl Mechanics {
                 seal_level,
                 self.seal.viscous,
             );
-            let vl = friction_step(self.m_load, self.v_load, 0.0, h, self.guide_level(), 0.0);
+            let vl = friction_step(
+                self.m_load,
+                self.v_load,
+                0.0,
+                h,
+                guide.level(self.v_load),
+                guide.viscous,
+            );
             let gap = self.gap + h * (vl - vp);
             if gap.abs() > self.half_play {
                 // Contact: both bodies share one velocity (inelastic), momentum + impulse conserved.
                 let m = self.m_piston + self.m_load;
                 let p = self.m_piston * self.v + self.m_load * self.v_load;
-                let v = friction_step(
-                    m,
-                    p / m,
-                    force,
-                    h,
-                    seal_level + self.guide_level(),
-                    self.seal.viscous,
-                );
+                let v = friction_step(m, p / m, force, h, seal_level + guide.level(p / m), viscous);
                 (v, gap.clamp(-self.half_play, self.half_play), true)
             } else {
                 self.v_load = vl;
@@ -203,7 +226,7 @@ impl Mechanics {
 
     /// The friction force magnitude needed to break the assembly away from rest.
     pub(crate) fn breakaway_force(&self) -> f64 {
-        self.seal.stiction + self.guide_level()
+        self.seal.stiction + self.guide_friction().stiction
     }
 }
 
@@ -211,6 +234,14 @@ impl Mechanics {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    fn guide(coeff: f64) -> GuideFriction {
+        GuideFriction {
+            coeff,
+            stiction_ratio: 1.0,
+            viscous_per_kg: 0.0,
+        }
+    }
 
     fn seal() -> Friction {
         Friction {
@@ -223,7 +254,7 @@ mod tests {
 
     #[test]
     fn sticks_below_breakaway_and_slides_above() {
-        let mut m = Mechanics::new(0.25, 1.0, 8.2, seal(), 0.0, 0.0, 0.5, 0.0);
+        let mut m = Mechanics::new(0.25, 1.0, 8.2, seal(), guide(0.0), 0.0, 0.5, 0.0);
         for _ in 0..10_000 {
             m.step(25.9, 1e-4);
         }
@@ -239,7 +270,7 @@ mod tests {
             stiction: 20.0,
             ..seal()
         };
-        let mut m = Mechanics::new(0.25, 1.0, 9.0, f, 0.0, 0.0, 0.5, 0.0);
+        let mut m = Mechanics::new(0.25, 1.0, 9.0, f, guide(0.0), 0.0, 0.5, 0.0);
         m.v = 0.5;
         let h = 1e-5;
         let mut t = 0.0;
@@ -253,8 +284,55 @@ mod tests {
     }
 
     #[test]
+    fn guide_stiction_raises_breakaway_by_the_load_weight() {
+        // Breakaway = seal stiction + ratio·μ·m_load·g = 26 + 1.5·0.1·8.2·g_n ≈ 38.06 N.
+        let g = GuideFriction {
+            coeff: 0.1,
+            stiction_ratio: 1.5,
+            viscous_per_kg: 0.0,
+        };
+        let mut m = Mechanics::new(0.25, 1.0, 8.2, seal(), g, 0.0, 0.5, 0.0);
+        let f_break = 26.0 + 1.5 * 0.1 * 8.2 * G_N;
+        assert_relative_eq!(m.breakaway_force(), f_break, max_relative = 1e-12);
+        for _ in 0..10_000 {
+            m.step(f_break - 0.05, 1e-4);
+        }
+        assert_eq!((m.x, m.v), (0.25, 0.0));
+        m.step(f_break + 0.05, 1e-4);
+        assert!(m.v > 0.0);
+    }
+
+    #[test]
+    fn guide_viscous_and_coulomb_scale_with_the_load() {
+        // No drive, fast motion: (m_p + m_l) v' = −(F_c + μ m_l g) − (b + c m_l) v stops at
+        // t = (m/b_tot) ln(1 + b_tot v0 / F_tot) (same analytic form as the seals alone).
+        let f = Friction {
+            stiction: 20.0,
+            ..seal()
+        };
+        let g = GuideFriction {
+            coeff: 0.2,
+            stiction_ratio: 1.0,
+            viscous_per_kg: 5.0,
+        };
+        for m_load in [3.1, 23.5] {
+            let mut m = Mechanics::new(0.25, 1.0, m_load, f, g, 0.0, 0.5, 0.0);
+            m.v = 0.5;
+            let h = 1e-5;
+            let mut t = 0.0;
+            while m.v > 0.0 {
+                m.step(0.0, h);
+                t += h;
+            }
+            let (mass, b, fc) = (1.0 + m_load, 40.0 + 5.0 * m_load, 20.0 + 0.2 * m_load * G_N);
+            let t_ref = (mass / b) * (1.0f64 + b * 0.5 / fc).ln();
+            assert_relative_eq!(t, t_ref, max_relative = 1e-3);
+        }
+    }
+
+    #[test]
     fn hard_stops_hold_with_a_pushing_force() {
-        let mut m = Mechanics::new(0.49, 1.0, 8.2, seal(), 0.0, 0.0, 0.5, 0.0);
+        let mut m = Mechanics::new(0.49, 1.0, 8.2, seal(), guide(0.0), 0.0, 0.5, 0.0);
         for _ in 0..20_000 {
             m.step(500.0, 1e-4);
             assert!(m.x <= 0.5);
@@ -265,7 +343,7 @@ mod tests {
 
     #[test]
     fn play_lets_the_piston_move_before_the_load() {
-        let mut m = Mechanics::new(0.25, 1.0, 8.2, seal(), 0.02, 0.004, 0.5, 0.0);
+        let mut m = Mechanics::new(0.25, 1.0, 8.2, seal(), guide(0.02), 0.004, 0.5, 0.0);
         // Push gently: the piston crosses its half gap before dragging the load along.
         let mut steps = 0;
         while m.gap > -0.002 + 1e-12 {

@@ -13,7 +13,8 @@
 //! - **chambers**: Richer & Hurmuzlu (2000) polytropic pressure dynamics with position-dependent
 //!   volumes and dead volumes;
 //! - **mechanics**: piston + load mass, viscous + Coulomb friction with stiction
-//!   (Stribeck), load guide friction, hard end stops at 0 and the stroke, optional play and
+//!   (Stribeck), load guide friction proportional to the load weight (Coulomb, optional stiction
+//!   and viscous), hard end stops at 0 and the stroke, optional play and
 //!   buffer;
 //! - **sensor**: load position + optional drift + seeded Gaussian noise (+ optional quantisation).
 //!

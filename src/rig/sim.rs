@@ -24,7 +24,7 @@ use super::effects::{
     Effects, LoadChange, SoftStop, StopSide, STICTION_FACTOR, SUPPLY_CEILING_PA, SUPPLY_FLOOR_PA,
 };
 use super::error::RigError;
-use super::mechanics::{Friction, Mechanics};
+use super::mechanics::{Friction, GuideFriction, Mechanics};
 use super::orifice::Iso6358;
 use super::valve::Valve;
 use crate::model::Plant;
@@ -150,7 +150,11 @@ impl Rig {
             cfg.piston_mass_kg,
             cfg.load_kg,
             seal,
-            cfg.guide_friction_coeff,
+            GuideFriction {
+                coeff: cfg.guide_friction_coeff,
+                stiction_ratio: cfg.guide_stiction_ratio,
+                viscous_per_kg: cfg.guide_viscous_n_s_per_m_per_kg,
+            },
             play,
             cfg.stroke_m,
             cfg.restitution,

@@ -1,0 +1,98 @@
+//! Run `epa experiment` on a modified virtual rig and print every paper finding the tests check
+//! (tests/experiment_paper.rs: sse FFIDZ < NGIDZ < PP, overshoot < 1 mm below 23.5 kg, times
+//! growing with distance, Spearman ρ(load, settling/rise) per distance): the tool for asking
+//! whether a rig change (e.g. load-proportional guide friction) brings the paper's load trend.
+//!
+//! `cargo run --release --example load_trend -- SEEDS [rig_field=json_value ...]`, e.g.
+//! `-- 4 guide_friction_coeff=0.2 guide_stiction_ratio=1.3`. `DUMP=1` writes the 200 mm runs at
+//! 3.1 and 23.5 kg to /tmp/load_trend_<load>_<seed>.csv (t,u,y).
+use epa::control::Mode;
+use epa::experiment::{run, ExperimentConfig};
+use epa::rig::RigConfig;
+
+fn spearman(x: &[f64], y: &[f64]) -> f64 {
+    fn ranks(v: &[f64]) -> Vec<f64> {
+        let mut idx: Vec<usize> = (0..v.len()).collect();
+        idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+        let mut r = vec![0.0; v.len()];
+        let mut i = 0;
+        while i < idx.len() {
+            let mut j = i;
+            while j + 1 < idx.len() && v[idx[j + 1]] == v[idx[i]] { j += 1; }
+            for &k in &idx[i..=j] { r[k] = (i + j) as f64 / 2.0; }
+            i = j + 1;
+        }
+        r
+    }
+    let (rx, ry) = (ranks(x), ranks(y));
+    let n = x.len() as f64;
+    let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
+    let sxy: f64 = rx.iter().zip(&ry).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = rx.iter().map(|a| (a - mx).powi(2)).sum();
+    let syy: f64 = ry.iter().map(|b| (b - my).powi(2)).sum();
+    sxy / (sxx * syy).sqrt()
+}
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let seeds: u64 = match args.get(1) {
+        Some(s) => s.parse().map_err(|e| anyhow::anyhow!("SEEDS {s:?}: {e}"))?,
+        None => 1,
+    };
+    // Rig fields are merged into the default's JSON, so a typo is refused (deny_unknown_fields).
+    let mut rig_json = serde_json::to_value(RigConfig::default())?;
+    for kv in args.iter().skip(2) {
+        let (k, v) = kv.split_once('=').ok_or_else(|| anyhow::anyhow!("{kv:?}: expected field=value"))?;
+        rig_json[k] = serde_json::from_str(v).map_err(|e| anyhow::anyhow!("{kv:?}: {e}"))?;
+    }
+    let rig: RigConfig = serde_json::from_value(rig_json)?;
+    let loads = epa::experiment::paper::LOADS_KG;
+    for seed in 1..=seeds {
+        let cfg = ExperimentConfig { seed, rig: rig.clone(), ..ExperimentConfig::default() };
+        let res = run(&cfg, &|_, _, _| {})?;
+        let sse = |m: Mode| res.comparison.iter().find(|r| r.mode == m).unwrap().metrics.sse_mm;
+        let (pp, ng, ff) = (sse(Mode::Pp), sse(Mode::Ngidz), sse(Mode::Ffidz));
+        let dz = res.model.deadzone;
+        println!("seed {seed}: dz bl {:.2} br {:.2} | sse PP {pp:.2} NG {ng:.2} FF {ff:.2} {}", dz.b_l, dz.b_r,
+            if ff < ng && ng < pp && ff < 0.3 * pp { "OK" } else { "FAIL-sse" });
+        let mut over_fail = vec![];
+        let mut unsettled = vec![];
+        for r in &res.sweep {
+            let m = &r.metrics;
+            if !(m.rise_s.is_finite() && m.settling_s.is_finite()) { unsettled.push((r.load_kg, r.distance_m)); }
+            let over_mm = m.overshoot_pct / 100.0 * r.distance_m * 1000.0;
+            if r.load_kg < 23.5 && over_mm >= 1.0 { over_fail.push((r.load_kg, r.distance_m * 1e3, over_mm)); }
+        }
+        let mut dist_fail = vec![];
+        for &l in &loads {
+            let runs: Vec<_> = res.sweep.iter().filter(|r| r.load_kg == l).collect();
+            let rise: Vec<f64> = runs.iter().map(|r| r.metrics.rise_s).collect();
+            if !rise.windows(2).all(|w| w[1] > w[0]) { dist_fail.push(format!("{l}kg rise {rise:.2?}")); }
+            // As in the test: a NaN (unsettled) run counts as not growing.
+            let grew = runs[3].metrics.settling_s > runs[1].metrics.settling_s;
+            if l < 23.5 && !grew { dist_fail.push(format!("{l}kg settle")); }
+        }
+        println!("  overshoot fails {over_fail:.2?}  unsettled {unsettled:?}  distance fails {dist_fail:?}");
+        if std::env::var("DUMP").is_ok() {
+            for r in &res.sweep {
+                if r.distance_m > 0.15 && (r.load_kg == 3.1 || r.load_kg == 23.5) {
+                    let mut out = String::from("t,u,y\n");
+                    for i in 0..r.recording.time.len() { out += &format!("{},{},{}\n", r.recording.time[i], r.recording.u[i], r.recording.y[i]); }
+                    std::fs::write(format!("/tmp/load_trend_{}_{}.csv", r.load_kg, seed), out)?;
+                }
+            }
+        }
+        for d in [25.0, 50.0, 100.0, 200.0] {
+            let get = |f: &dyn Fn(&epa::control::StepMetrics) -> f64| -> Vec<f64> {
+                loads.iter().map(|&l| f(&res.sweep.iter().find(|r| r.load_kg == l && (r.distance_m * 1e3 - d).abs() < 1e-6).unwrap().metrics)).collect()
+            };
+            let s = get(&|m| m.settling_s);
+            let ri = get(&|m| m.rise_s);
+            let ov = get(&|m| m.overshoot_pct);
+            let ss = get(&|m| m.sse_mm);
+            println!("  {d:>3} mm: settle {s:.2?} rho {:.2} | rise {ri:.2?} rho {:.2} | over% {ov:.1?} | sse {ss:.2?}",
+                spearman(&loads, &s), spearman(&loads, &ri));
+        }
+    }
+    Ok(())
+}
