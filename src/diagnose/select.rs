@@ -34,7 +34,8 @@ pub struct Thresholds {
     pub min_rel_improvement_near_noise: f64,
     /// "Near the noise floor" = validation residual RMS below this many times the measurement
     /// noise. The criterion's floor for a perfect model is ~8× the noise (0.5 s ahead from a
-    /// smoothed state); 50× keeps a margin on both sides (a rig's plain model stays ≥ 200×).
+    /// smoothed state); 50× keeps a margin on both sides (on the rig the plain model, even with
+    /// its main effect found, stays ≥ 150×: 3 mm against 20 µm).
     pub near_noise_factor: f64,
     /// At most this many findings.
     pub max_findings: usize,
