@@ -496,6 +496,20 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn later_findings_need_more_and_most_near_the_noise_floor() {
+        let th = Thresholds::default();
+        let noise = 2e-5;
+        // First round: the base threshold wherever the residual is.
+        assert_eq!(th.min_rel_for(0, 1e-6, noise), th.min_rel_improvement);
+        assert_eq!(th.min_rel_for(0, 1e-2, noise), th.min_rel_improvement);
+        // Later rounds: 0.17 mm (a perfect model's floor, ~8x the noise) is near it, 5 mm is far.
+        assert_eq!(th.min_rel_for(1, 1.7e-4, noise), th.min_rel_improvement_near_noise);
+        assert_eq!(th.min_rel_for(2, 5e-3, noise), th.min_rel_improvement_later);
+        assert!(th.min_rel_improvement < th.min_rel_improvement_later);
+        assert!(th.min_rel_improvement_later < th.min_rel_improvement_near_noise);
+    }
+
     use super::*;
     use crate::diagnose::candidates::Context;
     use crate::model::{Arx, DeadZone};
