@@ -129,7 +129,11 @@ struct Slot {
     settable_running: bool,
     /// An output, calculated parameter or local: computed by the model, made current on a read.
     computed: bool,
-    /// Inclusive Real bounds (±inf when none; NaN for non-Real kinds, so no Real passes).
+    /// A parameter: setting it rebuilds the model.
+    parameter: bool,
+    /// Inclusive bounds of an acceptable Real: the declared min/max narrowed to the finite
+    /// range, so `lo <= x && x <= hi` alone also refuses NaN and ±inf (NaN for non-Real kinds,
+    /// so that no value passes).
     lo: f64,
     hi: f64,
 }
@@ -142,13 +146,18 @@ impl Slot {
         settable: false,
         settable_running: false,
         computed: false,
+        parameter: false,
         lo: f64::NAN,
         hi: f64::NAN,
     };
 
     fn of(index: usize, v: &Variable) -> Slot {
         let (lo, hi) = match v.kind {
-            Kind::Real { min, max, .. } => (min.unwrap_or(f64::NEG_INFINITY), max.unwrap_or(f64::INFINITY)),
+            // `m < MIN` is false for NaN: a NaN bound stays NaN and refuses every value.
+            Kind::Real { min, max, .. } => (
+                min.map_or(f64::MIN, |m| if m < f64::MIN { f64::MIN } else { m }),
+                max.map_or(f64::MAX, |m| if m > f64::MAX { f64::MAX } else { m }),
+            ),
             _ => (f64::NAN, f64::NAN),
         };
         Slot {
@@ -158,12 +167,14 @@ impl Slot {
             settable: v.is_settable(),
             settable_running: v.is_settable() && (v.causality == Causality::Input || v.variability == Variability::Tunable),
             computed: is_computed(v.causality),
+            parameter: v.causality == Causality::Parameter,
             lo,
             hi,
         }
     }
 
-    /// Surely acceptable for fmi2SetReal in `state` (false = let the full checks decide).
+    /// Surely acceptable for fmi2SetReal in `state` (false = let the full checks decide): the
+    /// variable may be set now, and `x` is a finite Real within its bounds (see `lo`, `hi`).
     #[inline]
     fn accepts_real(&self, state: ModelState, x: f64) -> bool {
         let now = match state {
@@ -171,7 +182,7 @@ impl Slot {
             ModelState::StepComplete => self.settable_running,
             _ => false,
         };
-        now && self.access == Access::Real && x.is_finite() && x >= self.lo && x <= self.hi
+        now && x >= self.lo && x <= self.hi
     }
 }
 
@@ -305,18 +316,21 @@ impl<M: FmuModel> Instance<M> {
         s
     }
 
+    /// Inlined: it runs on every read of an output (the per-step fmi2GetReal); what only a
+    /// failure needs is out of line.
+    #[inline]
     fn ensure_outputs(&mut self) -> Result<(), Fail> {
         if self.core.outputs_valid {
             return Ok(());
         }
         let Some(model) = self.core.model.as_mut() else {
-            return Err("internal: no model to compute outputs".into());
+            return Err(no_model());
         };
         if let Err(e) = model.outputs(&mut self.core.values) {
             return Err(model_failed(e));
         }
         for &vr in &self.tables.outputs {
-            if let Some(Value::Real(x)) = self.core.values.get(vr) {
+            if let Some(x) = self.core.values.real_at(vr) {
                 if !x.is_finite() {
                     return Err(self.non_finite_output(vr, x));
                 }
@@ -421,16 +435,16 @@ impl<M: FmuModel> Instance<M> {
             return false;
         }
         for (o, &vr) in out.iter_mut().zip(vrs) {
-            let Some(&slot) = self.tables.by_vr.get(vr as usize) else { return false };
+            let Some(slot) = self.tables.by_vr.get(vr as usize) else { return false };
             if slot.access != Access::Real {
                 return false; // not a variable (EMPTY is String), or not a Real
             }
             if slot.computed && !self.core.outputs_valid && self.ensure_outputs().is_err() {
                 return false;
             }
-            match self.core.values.get(vr) {
-                Some(Value::Real(x)) => *o = x,
-                _ => return false,
+            match self.core.values.real_at(vr) {
+                Some(x) => *o = x,
+                None => return false,
             }
         }
         true
@@ -447,7 +461,7 @@ impl<M: FmuModel> Instance<M> {
         let mut params = false;
         for (&vr, &x) in vrs.iter().zip(xs) {
             match self.tables.by_vr.get(vr as usize) {
-                Some(s) if s.accepts_real(ModelState::StepComplete, x) => params |= s.causality == Causality::Parameter,
+                Some(s) if s.accepts_real(ModelState::StepComplete, x) => params |= s.parameter,
                 _ => return false,
             }
         }
@@ -581,6 +595,12 @@ impl<M: FmuModel> Instance<M> {
 #[inline(never)]
 fn model_failed(e: super::model::ModelError) -> Fail {
     e.to_string()
+}
+
+#[cold]
+#[inline(never)]
+fn no_model() -> Fail {
+    "internal: no model to compute outputs".into()
 }
 
 /// Whether the model computes a variable of this causality (its value is made current on a read).

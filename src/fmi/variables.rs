@@ -274,6 +274,15 @@ impl Values {
         self.slots.get(vr as usize).copied().flatten()
     }
 
+    /// The Real at `vr`, if it is one (read in place, see [`Values::real`]).
+    #[inline]
+    pub fn real_at(&self, vr: u32) -> Option<f64> {
+        match self.slots.get(vr as usize) {
+            Some(Some(Value::Real(x))) => Some(*x),
+            _ => None,
+        }
+    }
+
     /// Store a value (the caller has checked the VR and type).
     pub fn put(&mut self, vr: u32, value: Value) {
         if let Some(slot) = self.slots.get_mut(vr as usize) {
@@ -283,19 +292,29 @@ impl Values {
 
     /// The Real at `vr`. A VR that is not a Real is a bug in the model file (caught by its unit
     /// tests; at run time the panic is caught at the FMI boundary and reported as fmi2Error).
+    /// Reads the slot in place (tag and value only): copying the whole slot out, padding
+    /// included, would make the read wait for the store of a just-set input to retire.
+    #[inline]
     pub fn real(&self, vr: u32) -> f64 {
-        match self.get(vr) {
-            Some(Value::Real(x)) => x,
-            other => panic!("model bug: vr {vr} is not a Real ({other:?})"),
+        match self.slots.get(vr as usize) {
+            Some(Some(Value::Real(x))) => *x,
+            _ => self.wrong_type(vr, "a Real"),
         }
     }
 
     /// The Integer or Enumeration at `vr` (see [`Values::real`] on bugs).
+    #[inline]
     pub fn integer(&self, vr: u32) -> i32 {
-        match self.get(vr) {
-            Some(Value::Integer(i)) => i,
-            other => panic!("model bug: vr {vr} is not an Integer ({other:?})"),
+        match self.slots.get(vr as usize) {
+            Some(Some(Value::Integer(i))) => *i,
+            _ => self.wrong_type(vr, "an Integer"),
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn wrong_type(&self, vr: u32, what: &str) -> ! {
+        panic!("model bug: vr {vr} is not {what} ({:?})", self.get(vr))
     }
 
     /// `n` consecutive Reals starting at `vr` (an array such as `a[1..n]`).
