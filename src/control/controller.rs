@@ -73,6 +73,14 @@ impl Controller {
         Pending(self.sample(r, y))
     }
 
+    /// [`evaluate`](Self::evaluate) written straight into `out`, and its command. The FMU keeps
+    /// the sample for its fmi2DoStep: returned by value, it went through a temporary whose copy
+    /// (wide loads over the narrow stores that wrote it) stalled every read of `u`.
+    pub fn evaluate_into(&self, r: f64, y: f64, out: &mut Option<Pending>) -> f64 {
+        let p = out.insert(Pending(self.sample(r, y)));
+        p.command()
+    }
+
     /// Record a sample from [`evaluate`](Self::evaluate) and return its command. The state must
     /// not have changed since that `evaluate` (else the history gets another state's sample).
     pub fn commit(&mut self, p: Pending) -> f64 {

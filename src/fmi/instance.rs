@@ -318,7 +318,7 @@ impl<M: FmuModel> Instance<M> {
 
     /// Inlined: it runs on every read of an output (the per-step fmi2GetReal); what only a
     /// failure needs is out of line.
-    #[inline]
+    #[inline(always)]
     fn ensure_outputs(&mut self) -> Result<(), Fail> {
         if self.core.outputs_valid {
             return Ok(());
@@ -429,7 +429,7 @@ impl<M: FmuModel> Instance<M> {
     /// fmi2GetReal in stepComplete when every VR is a Real variable (the per-step case): one
     /// state compare, then per VR a table load and a type compare. `false` = nothing decided, run
     /// the full checks (which also produce the message). Outputs are evaluated at most once.
-    #[inline]
+    #[inline(always)]
     fn get_real_fast(&mut self, vrs: &[u32], out: &mut [f64]) -> bool {
         if self.core.state != ModelState::StepComplete {
             return false;
@@ -453,7 +453,7 @@ impl<M: FmuModel> Instance<M> {
     /// fmi2SetReal in stepComplete when every value is surely acceptable (an input or tunable
     /// Real, finite, within its bounds): all checked before anything is stored. `false` = nothing
     /// changed, run the full checks.
-    #[inline]
+    #[inline(always)]
     fn set_real_fast(&mut self, vrs: &[u32], xs: &[f64]) -> bool {
         if self.core.state != ModelState::StepComplete {
             return false;
@@ -476,7 +476,7 @@ impl<M: FmuModel> Instance<M> {
     /// fmi2DoStep of exactly one sample from the instance's own time (the per-step case), when
     /// the arguments surely pass [`Self::step_checks`]: steps and returns `Some(status)`. `None` =
     /// nothing done, run the full checks (which also produce the message).
-    #[inline]
+    #[inline(always)]
     fn do_one_sample(&mut self, t: f64, h: f64) -> Option<fmi2Status> {
         if self.core.state != ModelState::StepComplete {
             return None;
@@ -706,7 +706,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
         self.finish(func, r)
     }
 
-    #[inline]
+    #[inline(always)]
     fn get_real(&mut self, vr: &[u32], out: &mut [f64]) -> fmi2Status {
         if self.get_real_fast(vr, out) {
             return fmi2Status::Ok;
@@ -730,7 +730,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
         })
     }
 
-    #[inline]
+    #[inline(always)]
     fn set_real(&mut self, vr: &[u32], values: &[f64]) -> fmi2Status {
         if self.set_real_fast(vr, values) {
             return fmi2Status::Ok;
@@ -757,7 +757,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
         self.finish(func, r)
     }
 
-    #[inline]
+    #[inline(always)]
     fn do_step(&mut self, t: f64, h: f64) -> fmi2Status {
         if let Some(status) = self.do_one_sample(t, h) {
             return status;

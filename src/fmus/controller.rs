@@ -36,11 +36,16 @@ pub struct EpaController {
     /// The committed state at the current communication point. Reading `u` evaluates the sample
     /// without committing it ([`Controller::evaluate`]); fmi2DoStep commits it.
     ctrl: Controller,
-    /// The sample evaluated for the last read of `u`, with its inputs (bits): fmi2DoStep with the
-    /// same inputs commits it instead of evaluating again. Evaluated on this very `ctrl` (cloned
-    /// with it into FMU states; dropped on serialisation and after every step).
+    /// The sample evaluated for the last read of `u`: fmi2DoStep with the same inputs
+    /// (`pending_inputs`) commits it instead of evaluating again. Evaluated on this very `ctrl`
+    /// (cloned with it into FMU states; dropped on serialisation and after every step).
     #[serde(skip)]
-    pending: Option<(u64, u64, Pending)>,
+    pending: Option<Pending>,
+    /// The inputs `r`, `y` (bits) `pending` was evaluated with. A field of its own, so that the
+    /// evaluation is written straight into `pending` (a tuple around it made the sample go
+    /// through a temporary copied with wide loads over narrow stores, which stalls the read).
+    #[serde(skip)]
+    pending_inputs: (u64, u64),
 }
 
 fn mode_of(i: i32) -> Option<Mode> {
@@ -136,33 +141,42 @@ impl FmuModel for EpaController {
             values.set_real(VR_G + i as u32, d.g.get(i).copied().unwrap_or(0.0));
         }
         values.set_real(VR_H, d.h);
-        Ok(EpaController { ctrl, pending: None })
+        Ok(EpaController { ctrl, pending: None, pending_inputs: (0, 0) })
     }
 
     fn sample_period(&self) -> f64 {
         self.ctrl.ts()
     }
 
+    #[inline]
     fn outputs(&mut self, values: &mut Values) -> Result<(), ModelError> {
         // u(t_k) without committing the sample: the host may read again, or change inputs first.
         let (r, y) = (values.real(VR_R), values.real(VR_Y));
-        let p = self.ctrl.evaluate(r, y);
-        self.pending = Some((r.to_bits(), y.to_bits(), p));
-        values.set_real(VR_U, p.command());
+        self.pending_inputs = (r.to_bits(), y.to_bits());
+        let u = self.ctrl.evaluate_into(r, y, &mut self.pending);
+        values.set_real(VR_U, u);
         Ok(())
     }
 
+    #[inline]
     fn step(&mut self, values: &mut Values) -> Result<(), ModelError> {
         let (r, y) = (values.real(VR_R), values.real(VR_Y));
         let u = match self.pending.take() {
-            Some((rb, yb, p)) if rb == r.to_bits() && yb == y.to_bits() => self.ctrl.commit(p),
+            Some(p) if self.pending_inputs == (r.to_bits(), y.to_bits()) => self.ctrl.commit(p),
             _ => self.ctrl.step(r, y),
         };
         if !u.is_finite() {
-            return Err(ModelError::Numeric(format!("the controller produced a non-finite command (u = {u})")));
+            return Err(non_finite_command(u));
         }
         Ok(())
     }
+}
+
+/// Out of line: keeps the per-step `step` small enough to inline into fmi2DoStep.
+#[cold]
+#[inline(never)]
+fn non_finite_command(u: f64) -> ModelError {
+    ModelError::Numeric(format!("the controller produced a non-finite command (u = {u})"))
 }
 
 const DOC: &str = r#"<h2>Controller</h2>

@@ -49,19 +49,28 @@ impl FmuModel for EpaPlant {
         self.sim.ts()
     }
 
+    #[inline]
     fn outputs(&mut self, values: &mut Values) -> Result<(), ModelError> {
         values.set_real(VR_Y, self.sim.output());
         Ok(())
     }
 
+    #[inline]
     fn step(&mut self, values: &mut Values) -> Result<(), ModelError> {
         self.sim.step(values.real(VR_U));
         let y = self.sim.output();
         if !y.is_finite() {
-            return Err(ModelError::Numeric(format!("the plant output diverged (y = {y})")));
+            return Err(diverged(y));
         }
         Ok(())
     }
+}
+
+/// Out of line: keeps the per-step `step` small enough to inline into fmi2DoStep.
+#[cold]
+#[inline(never)]
+fn diverged(y: f64) -> ModelError {
+    ModelError::Numeric(format!("the plant output diverged (y = {y})"))
 }
 
 const DOC: &str = r#"<h2>Model</h2>
