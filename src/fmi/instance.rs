@@ -484,11 +484,12 @@ impl<M: FmuModel> Instance<M> {
         let core = &mut self.core;
         let model = core.model.as_mut()?;
         let ts = model.sample_period();
-        if h != ts || !t.is_finite() {
+        if h != ts {
             return None;
         }
         let now = core.start_time + core.steps as i64 as f64 * ts;
         let tol_t = TIME_TOLERANCE_TS * ts + 1e-12 * now.abs();
+        // Also false for a NaN or infinite t (no separate finiteness test needed).
         let in_time = (t - now).abs() <= tol_t;
         if !(in_time && core.stop_time.is_none_or(|stop| now + ts <= stop + tol_t)) {
             return None;

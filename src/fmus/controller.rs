@@ -158,18 +158,26 @@ impl FmuModel for EpaController {
         Ok(())
     }
 
-    #[inline]
+    #[inline(always)]
     fn step(&mut self, values: &mut Values) -> Result<(), ModelError> {
         let (r, y) = (values.real(VR_R), values.real(VR_Y));
         let u = match self.pending.take() {
             Some(p) if self.pending_inputs == (r.to_bits(), y.to_bits()) => self.ctrl.commit(p),
-            _ => self.ctrl.step(r, y),
+            _ => step_afresh(&mut self.ctrl, r, y),
         };
         if !u.is_finite() {
             return Err(non_finite_command(u));
         }
         Ok(())
     }
+}
+
+/// A step without a matching read of `u` (the host changed an input after reading, or did not
+/// read): out of line, so that the usual read-then-step `step` stays small enough to inline into
+/// fmi2DoStep.
+#[inline(never)]
+fn step_afresh(ctrl: &mut Controller, r: f64, y: f64) -> f64 {
+    ctrl.step(r, y)
 }
 
 /// Out of line: keeps the per-step `step` small enough to inline into fmi2DoStep.
