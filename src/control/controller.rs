@@ -75,9 +75,11 @@ impl Controller {
 
     /// [`evaluate`](Self::evaluate) written straight into `out`, and its command. The FMU keeps
     /// the sample for its fmi2DoStep: returned by value, it went through a temporary whose copy
-    /// (wide loads over the narrow stores that wrote it) stalled every read of `u`.
+    /// (wide loads over the narrow stores that wrote it) stalled every read of `u`. Here the
+    /// sample is computed in place (its body inlined, this function not), so it is stored once.
+    #[inline(never)]
     pub fn evaluate_into(&self, r: f64, y: f64, out: &mut Option<Pending>) -> f64 {
-        let p = out.insert(Pending(self.sample(r, y)));
+        let p = out.insert(Pending(self.sample_body(r, y)));
         p.command()
     }
 
@@ -90,6 +92,12 @@ impl Controller {
     /// Everything `step` computes before it touches the history.
     #[inline]
     fn sample(&self, r: f64, y: f64) -> Sample {
+        self.sample_body(r, y)
+    }
+
+    /// The body of [`sample`](Self::sample), always inlined (see [`evaluate_into`](Self::evaluate_into)).
+    #[inline(always)]
+    fn sample_body(&self, r: f64, y: f64) -> Sample {
         if !(r.is_finite() && y.is_finite()) {
             return Sample::Hold;
         }

@@ -488,7 +488,9 @@ impl<M: FmuModel> Instance<M> {
             return None;
         }
         let now = core.start_time + core.steps as i64 as f64 * ts;
-        let tol_t = TIME_TOLERANCE_TS * ts + 1e-12 * now.abs();
+        // The tolerance of `step_checks` without its `1e-12·|now|` term: never larger, so what
+        // passes here passes there too; a point only that term admits takes the full checks.
+        let tol_t = TIME_TOLERANCE_TS * ts;
         // Also false for a NaN or infinite t (no separate finiteness test needed).
         let in_time = (t - now).abs() <= tol_t;
         if !(in_time && core.stop_time.is_none_or(|stop| now + ts <= stop + tol_t)) {
