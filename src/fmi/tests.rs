@@ -149,6 +149,21 @@ fn accumulated_rounding_of_communication_points_is_tolerated() {
     assert_relative_eq!(i.time(), 100.0);
 }
 
+/// The tolerance on the communication point is TIME_TOLERANCE_TS·Ts + 1e-12·|t| (its relative
+/// part matters at large times): a point that only the relative part admits is still accepted,
+/// one beyond both parts is refused. Ts = 0.1 s, t ≈ 1e9 s: tolerance 1e-4 + 1e-3 s.
+#[test]
+fn the_relative_time_tolerance_still_applies_at_large_times() {
+    let (mut i, s) = new();
+    i.setup_experiment(None, 1e9, None);
+    i.enter_initialization_mode();
+    i.exit_initialization_mode();
+    assert_eq!(i.do_step(1e9 + 5e-4, 0.1), fmi2Status::Ok, "within 1e-12·|t|, beyond 1e-3·Ts");
+    assert_eq!(i.do_step(1e9 + 0.1 - 5e-4, 0.1), fmi2Status::Ok);
+    assert_eq!(i.do_step(1e9 + 0.2 + 2e-3, 0.1), fmi2Status::Error);
+    assert!(last_error(&s).contains("communication point mismatch"));
+}
+
 #[test]
 fn step_that_is_not_a_multiple_of_ts_is_refused() {
     let (mut i, s) = running();
