@@ -421,7 +421,7 @@ pub fn diagnose(
                  ΔBIC = n_eff·ln(SSE_before/SSE_after) − p·ln(n_eff), n_eff = validation samples / integrated \
                  autocorrelation time of the residual, p = the effect's fitted parameters. A finding needs \
                  ΔBIC ≥ {} and a residual RMS reduction ≥ {:.0} % ({:.0} % for every later finding, {:.0} % once the \
-                 residual RMS is below {}× the measurement noise); greedy forward selection, earlier effects \
+                 residual RMS is below {}× the measurement noise estimated from the recording, noise_m); greedy forward selection, earlier effects \
                  re-fitted jointly with each new candidate.{}",
                 k_long as f64 * ts,
                 opts.thresholds.min_delta_bic,

@@ -57,10 +57,13 @@ impl Default for Thresholds {
 impl Thresholds {
     /// Least relative improvement for the finding of round `round` (0 = first) on a stage whose
     /// validation residual RMS is `base_rms`, with measurement noise `noise` (both m).
+    /// A noise estimate of 0 or NaN (a noise-free or quantised recording) counts as near: the
+    /// stricter threshold is the safe side when the floor is unknown.
     pub fn min_rel_for(&self, round: usize, base_rms: f64, noise: f64) -> f64 {
+        let near = !(noise > 0.0) || !(base_rms >= self.near_noise_factor * noise);
         if round == 0 {
             self.min_rel_improvement
-        } else if base_rms < self.near_noise_factor * noise {
+        } else if near {
             self.min_rel_improvement_near_noise
         } else {
             self.min_rel_improvement_later
@@ -496,6 +499,10 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+    use crate::diagnose::candidates::Context;
+    use crate::model::{Arx, DeadZone};
+
     #[test]
     fn later_findings_need_more_and_most_near_the_noise_floor() {
         let th = Thresholds::default();
@@ -506,13 +513,16 @@ mod tests {
         // Later rounds: 0.17 mm (a perfect model's floor, ~8x the noise) is near it, 5 mm is far.
         assert_eq!(th.min_rel_for(1, 1.7e-4, noise), th.min_rel_improvement_near_noise);
         assert_eq!(th.min_rel_for(2, 5e-3, noise), th.min_rel_improvement_later);
+        // The boundary, 50x the noise (1 mm at 20 um).
+        assert_eq!(th.min_rel_for(1, 0.99e-3, noise), th.min_rel_improvement_near_noise);
+        assert_eq!(th.min_rel_for(1, 1.01e-3, noise), th.min_rel_improvement_later);
+        // Unknown floor (noise 0 or NaN) or nothing to judge: the stricter threshold.
+        for (rms, n) in [(5e-3, 0.0), (5e-3, f64::NAN), (0.0, noise), (f64::NAN, noise)] {
+            assert_eq!(th.min_rel_for(1, rms, n), th.min_rel_improvement_near_noise, "rms {rms}, noise {n}");
+        }
         assert!(th.min_rel_improvement < th.min_rel_improvement_later);
         assert!(th.min_rel_improvement_later < th.min_rel_improvement_near_noise);
     }
-
-    use super::*;
-    use crate::diagnose::candidates::Context;
-    use crate::model::{Arx, DeadZone};
 
     /// The closed-form gain of an affine case equals the gain found by a fine scan.
     #[test]
