@@ -109,8 +109,9 @@ impl Rst {
         let raw = br.apply(u_pp);
         let u = raw.clamp(-5.0, 5.0);
         let rem = if self.clipped && u != raw { br.invert(u) } else { u_pp };
-        self.u_mem.rotate_right(1);
+        // F of degree 0 keeps no command memory (an empty history).
         if !self.u_mem.is_empty() {
+            self.u_mem.rotate_right(1);
             self.u_mem[0] = rem;
         }
         self.y_mem.rotate_right(1);
