@@ -113,6 +113,24 @@ fn test_model_table_is_valid() {
 }
 
 #[test]
+fn malformed_bounds_and_tunable_parameters_are_refused_by_name() {
+    let with = |f: &dyn Fn(&mut Variable)| {
+        let mut info = Acc::info();
+        let v = info.variables.iter_mut().find(|v| v.vr == K).unwrap();
+        f(v);
+        check_model(&info)
+    };
+    let e = with(&|v| *v = v.clone().range(Some(2.0), Some(1.0))).unwrap_err();
+    assert!(e.contains("min 2 > max 1"), "{e}");
+    let e = with(&|v| *v = v.clone().range(None, Some(f64::NAN))).unwrap_err();
+    assert!(e.contains("NaN"), "{e}");
+    let e = with(&|v| v.variability = Variability::Tunable).unwrap_err();
+    assert!(e.contains("tunable"), "{e}");
+    // Equal bounds are well-formed.
+    with(&|v| *v = v.clone().range(Some(1.0), Some(1.0))).unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
 fn direct_feedthrough_is_lazy_and_does_not_advance_the_state() {
     let (mut i, _) = running();
     assert_eq!(i.set_real(&[X], &[2.0]), fmi2Status::Ok);

@@ -355,6 +355,22 @@ pub fn check_table(vars: &[Variable], enum_types: &[super::EnumType], units: &[&
         if v.description.trim().is_empty() {
             return Err(format!("{}: no description", v.name));
         }
+        if let Kind::Real { min, max, .. } = &v.kind {
+            // The per-step fast path relies on well-formed bounds (a NaN bound would refuse
+            // every value there and be ignored by the full check).
+            if min.is_some_and(f64::is_nan) || max.is_some_and(f64::is_nan) {
+                return Err(format!("{}: a NaN min/max", v.name));
+            }
+            if let (Some(lo), Some(hi)) = (min, max) {
+                if lo > hi {
+                    return Err(format!("{}: min {lo} > max {hi}", v.name));
+                }
+            }
+        }
+        if v.causality == Causality::Parameter && v.variability == Variability::Tunable {
+            // A value set between steps would be stored but never rebuild the model.
+            return Err(format!("{}: tunable parameters are not supported (the model is built at initialisation)", v.name));
+        }
         let needs_start = matches!(v.initial, Some(Initial::Exact | Initial::Approx)) || v.causality == Causality::Input;
         if needs_start != v.start.is_some() {
             return Err(format!("{}: start value {} but initial = {:?}", v.name, if v.start.is_some() { "given" } else { "missing" }, v.initial));
