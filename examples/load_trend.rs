@@ -7,31 +7,9 @@
 //! `-- 4 guide_friction_coeff=0.2 guide_stiction_ratio=1.3`. `DUMP=1` writes the 200 mm runs at
 //! 3.1 and 23.5 kg to /tmp/load_trend_<load>_<seed>.csv (t,u,y).
 use epa::control::Mode;
+use epa::experiment::trend::spearman;
 use epa::experiment::{run, ExperimentConfig};
 use epa::rig::RigConfig;
-
-fn spearman(x: &[f64], y: &[f64]) -> f64 {
-    fn ranks(v: &[f64]) -> Vec<f64> {
-        let mut idx: Vec<usize> = (0..v.len()).collect();
-        idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
-        let mut r = vec![0.0; v.len()];
-        let mut i = 0;
-        while i < idx.len() {
-            let mut j = i;
-            while j + 1 < idx.len() && v[idx[j + 1]] == v[idx[i]] { j += 1; }
-            for &k in &idx[i..=j] { r[k] = (i + j) as f64 / 2.0; }
-            i = j + 1;
-        }
-        r
-    }
-    let (rx, ry) = (ranks(x), ranks(y));
-    let n = x.len() as f64;
-    let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
-    let sxy: f64 = rx.iter().zip(&ry).map(|(a, b)| (a - mx) * (b - my)).sum();
-    let sxx: f64 = rx.iter().map(|a| (a - mx).powi(2)).sum();
-    let syy: f64 = ry.iter().map(|b| (b - my).powi(2)).sum();
-    sxy / (sxx * syy).sqrt()
-}
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();

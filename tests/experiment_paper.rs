@@ -4,6 +4,7 @@
 //! reference for the trends, not values to match.
 
 use epa::control::Mode;
+use epa::experiment::trend::spearman;
 use epa::experiment::{run, ExperimentConfig, ExperimentResult};
 
 fn experiment(seed: u64) -> ExperimentResult {
@@ -51,34 +52,6 @@ fn ffidz_sweep_no_overshoot_below_the_heaviest_load_and_times_grow_with_distance
             assert!(runs[3].metrics.settling_s > runs[1].metrics.settling_s, "{load} kg: settling 200 mm vs 50 mm");
         }
     }
-}
-
-/// Spearman rank correlation with average ranks for ties (a trend measure that ignores scale).
-fn spearman(x: &[f64], y: &[f64]) -> f64 {
-    fn ranks(v: &[f64]) -> Vec<f64> {
-        let mut idx: Vec<usize> = (0..v.len()).collect();
-        idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
-        let mut r = vec![0.0; v.len()];
-        let mut i = 0;
-        while i < idx.len() {
-            let mut j = i;
-            while j + 1 < idx.len() && v[idx[j + 1]] == v[idx[i]] {
-                j += 1;
-            }
-            for &k in &idx[i..=j] {
-                r[k] = (i + j) as f64 / 2.0;
-            }
-            i = j + 1;
-        }
-        r
-    }
-    let (rx, ry) = (ranks(x), ranks(y));
-    let n = x.len() as f64;
-    let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
-    let sxy: f64 = rx.iter().zip(&ry).map(|(a, b)| (a - mx) * (b - my)).sum();
-    let sxx: f64 = rx.iter().map(|a| (a - mx).powi(2)).sum();
-    let syy: f64 = ry.iter().map(|b| (b - my).powi(2)).sum();
-    sxy / (sxx * syy).sqrt()
 }
 
 #[test]

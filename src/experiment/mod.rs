@@ -7,6 +7,7 @@
 
 pub mod paper;
 pub mod report;
+pub mod trend;
 
 use rayon::prelude::*;
 use serde::Serialize;
