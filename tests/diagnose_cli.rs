@@ -44,15 +44,13 @@ fn run(args: &[&str]) -> (i32, String, String) {
 fn concealed_dead_time_is_named_fitted_and_improves_the_fit() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    // The user's situation: identification and step test both on a rig with 30 ms of extra delay.
-    // The rig is the proofs' lower-friction variant (seals only, diagnose_support::rig::rig_config);
-    // `epa rig --kind steps` runs the default FFIDZ design (ωn 9.5, lc 0.5, e_se 25 mm), which was
-    // tuned on the default rig, so this pairing is a check of its own (26 ms fitted today).
-    let rig_cfg = p(d, "rig.json");
-    std::fs::write(&rig_cfg, r#"{ "viscous_n_s_per_m": 100.0 }"#).unwrap();
-    ok(&["rig", "--config", &rig_cfg, "--kind", "ident", "--duration", "60", "--effect", "dead_time=0.03", "--out", &p(d, "id.csv")]);
+    // The user's situation: identification and step test both on the default rig with 30 ms of extra
+    // delay; `epa rig --kind steps` runs the default FFIDZ design (36 ms fitted today; 32 / 35 / 36 ms
+    // with both recordings on seeds 1 / 3 / 4, seed 1 also naming a 0.89 direction asymmetry).
+    // README's worked example is exactly this.
+    ok(&["rig", "--kind", "ident", "--duration", "60", "--effect", "dead_time=0.03", "--out", &p(d, "id.csv")]);
     ok(&["identify", "--recording", &p(d, "id.csv"), "--out", &p(d, "model.json")]);
-    ok(&["rig", "--config", &rig_cfg, "--kind", "steps", "--model", &p(d, "model.json"), "--duration", "40", "--seed", "2", "--effect", "dead_time=0.03", "--out", &p(d, "steps.csv")]);
+    ok(&["rig", "--kind", "steps", "--model", &p(d, "model.json"), "--duration", "40", "--seed", "2", "--effect", "dead_time=0.03", "--out", &p(d, "steps.csv")]);
     ok(&["diagnose", "--model", &p(d, "model.json"), "--recording", &p(d, "steps.csv"), "--out", &p(d, "diag")]);
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("diag/diagnosis.json")).unwrap()).unwrap();
     let top = &j["findings"][0];

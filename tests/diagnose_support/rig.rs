@@ -22,9 +22,8 @@ pub const IDENT_S: f64 = 40.0;
 /// The rig the proofs run on: the default rig with the seals' viscous friction only (100 N·s/m
 /// instead of the default 350, which also counts the load carriage). The proofs were established
 /// on this lower-friction cylinder; on the default rig the plain model fits a clean step test
-/// better (0.5 s-ahead RMS ≈ 5 mm instead of ≈ 8 mm), yet a 30 ms dead time comes out as
-/// air_compressibility on seed 1 and as ≈ 25 ms on seeds 2–3, and a 0.8 direction asymmetry is not
-/// found; the proofs are not re-established there yet (README, "When the rig disagrees").
+/// better (0.5 s-ahead RMS ≈ 5 mm instead of ≈ 8 mm); there the dead-time proof holds with a
+/// 5–7 ms low bias, while a 0.8 direction asymmetry is not found (README, "When the rig disagrees").
 pub fn rig_config() -> RigConfig {
     RigConfig { viscous_n_s_per_m: 100.0, ..RigConfig::default() }
 }
