@@ -71,8 +71,8 @@ fn clean_rig_gives_no_finding() {
     }
 }
 
-/// The default rig (carriage friction, 350 N·s/m), where only the dead-time proof is re-established
-/// (see `pipe::rig_config`): a healthy default rig must give no finding.
+/// The default rig (carriage friction, 350 N·s/m), where the dead-time and end-stop proofs are
+/// re-established (see `pipe::rig_config`): a healthy default rig must give no finding.
 #[test]
 fn clean_default_rig_gives_no_finding() {
     for (seed, d) in diagnose_each_seed_on(&RigConfig::default(), &SEEDS, None) {
@@ -108,6 +108,13 @@ fn rig_direction_asymmetry_is_named_and_measured() {
 fn rig_end_stop_is_named_with_its_position() {
     // An elastic buffer (1e5 N/m) at 0.33 m: the piston presses up to ~10 mm into it at full force.
     named_or_silent(&SEEDS_5, "end_stop=0.33", "end_stop", "y_max_m", 0.328..=0.345, 3);
+}
+
+/// The end-stop proof on the default rig: the same buffer at 0.33 m is named on 5 of 5 seeds at
+/// 0.336–0.342 m; asserted on at least 4 of 5, same tolerance.
+#[test]
+fn default_rig_end_stop_is_named_with_its_position() {
+    named_or_silent_on(&RigConfig::default(), &SEEDS_5, "end_stop=0.33", "end_stop", "y_max_m", 0.328..=0.345, 4);
 }
 
 #[test]
