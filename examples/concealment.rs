@@ -1,0 +1,145 @@
+//! Why most effects stay hidden on the rig: how much each adds to the plain model's own 0.5 s-ahead
+//! error on the proofs' step test, once that model's dead zone and gain are re-fitted to the step
+//! test (the best the plain structure can do there), and how much the effect's own candidate then
+//! cuts — on the recording that has the effect and on a clean one. Backs README's "Not yet on the
+//! rig". Exhaustive grids with the standard k-step predictor (`epa simulate --horizon 50`), not the
+//! diagnosis' criterion: a measurement of the data, independent of the search.
+//!
+//! `cargo run --release --example concealment -- [SEED]`
+#[path = "../tests/diagnose_support/rig.rs"]
+#[allow(dead_code)]
+mod pipe;
+
+use epa::model::augmented::{AugmentedModel, Effect};
+use epa::model::Hammerstein;
+use epa::recording::Recording;
+use epa::rig::Effects;
+use rayon::prelude::*;
+
+const K: usize = 50;
+const SKIP: usize = 100;
+
+fn rms_mm(m: &AugmentedModel, rec: &Recording) -> f64 {
+    let p = m.predict(&rec.u, &rec.y, K);
+    let n = rec.y.len() - SKIP;
+    1e3 * (rec.y[SKIP..].iter().zip(&p[SKIP..]).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n as f64).sqrt()
+}
+
+/// `base` with break points `b_l`, `b_r` and the ARX gain scaled by `g`.
+fn variant(base: &Hammerstein, b_l: f64, b_r: f64, g: f64) -> Hammerstein {
+    let mut m = base.clone();
+    m.deadzone.b_l = b_l;
+    m.deadzone.b_r = b_r;
+    m.arx.b.iter_mut().for_each(|b| *b *= g);
+    m
+}
+
+fn grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    (0..n).map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64).collect()
+}
+
+/// The plain model re-fitted to `rec` (break points ±0.3 V, gain 0.6–1.1) and its RMS.
+fn refit(base: &Hammerstein, ts: f64, rec: &Recording) -> (Hammerstein, f64) {
+    let dz = base.deadzone;
+    let mut cands = vec![];
+    for bl in grid(dz.b_l - 0.3, dz.b_l + 0.3, 5) {
+        for br in grid(dz.b_r - 0.3, dz.b_r + 0.3, 5) {
+            for g in grid(0.6, 1.1, 6) {
+                cands.push(variant(base, bl, br, g));
+            }
+        }
+    }
+    cands
+        .into_par_iter()
+        .map(|h| {
+            let r = rms_mm(&AugmentedModel { base: h.clone(), ts, effects: vec![] }, rec);
+            (h, r)
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap()
+}
+
+/// The best RMS of `refitted` (RMS `without`) with one of `effects` added, the gain re-fitted
+/// within ±15 %; never above `without` (no effect is always a choice).
+fn with_candidate(refitted: &Hammerstein, without: f64, ts: f64, rec: &Recording, effects: &[Effect]) -> f64 {
+    let dz = refitted.deadzone;
+    effects
+        .par_iter()
+        .flat_map_iter(|e| grid(0.85, 1.15, 5).into_iter().map(move |g| (e.clone(), g)))
+        .map(|(e, g)| rms_mm(&AugmentedModel { base: variant(refitted, dz.b_l, dz.b_r, g), ts, effects: vec![e] }, rec))
+        .reduce(|| without, f64::min)
+}
+
+/// The candidate grid for the effect named `name`, in the augmented model's parameters.
+fn candidates(name: &str, duration: f64) -> Vec<Effect> {
+    match name {
+        "coulomb_friction" => {
+            let mut v = vec![];
+            for k in grid(0.0, 0.4, 5) {
+                for x in grid(0.0, 0.6, 3) {
+                    for c in grid(0.0, 0.12, 4) {
+                        v.push(Effect::CoulombFriction { kinetic_v: k, breakaway_v: k + x, breakaway_charge_v_s: c, stick_velocity_m_s: 0.003 });
+                    }
+                }
+            }
+            v
+        }
+        "backlash" => grid(0.0005, 0.005, 10).into_iter().map(|p| Effect::Backlash { play_m: p }).collect(),
+        "load_change" => {
+            let mut v = vec![];
+            for at in grid(0.1 * duration, 0.9 * duration, 9) {
+                for g in grid(0.7, 1.2, 6) {
+                    for l in grid(0.0, 0.06, 3) {
+                        v.push(Effect::LoadChange { at_s: at, gain_factor: g, lag_s: l });
+                    }
+                }
+            }
+            v
+        }
+        "supply_pressure_drift" => grid(-0.015, 0.005, 11).into_iter().map(|r| Effect::SupplyPressureDrift { gain_rate_per_s: r }).collect(),
+        "valve_saturation" => grid(2.0, 5.0, 13).into_iter().map(|u| Effect::ValveSaturation { u_sat_v: u }).collect(),
+        "dead_time" => grid(0.0, 0.05, 11).into_iter().map(|d| Effect::DeadTime { delay_s: d }).collect(),
+        _ => unreachable!("no grid for {name}"),
+    }
+}
+
+fn main() {
+    let seed: u64 = std::env::args().nth(1).map_or(1, |s| s.parse().expect("SEED: an integer"));
+    let cfg = pipe::rig_config();
+    let cases = [
+        ("dead_time", "dead_time=0.03"),
+        ("coulomb_friction", "coulomb_friction=40"),
+        ("load_change", "load_change=18:10"),
+        ("backlash", "backlash=0.003"),
+        ("supply_pressure_drift", "supply_pressure_drift=-5000"),
+        ("valve_saturation", "valve_saturation=3"),
+    ];
+    let clean = pipe::record(&cfg, &Effects::none(), seed);
+    let ts = clean.model.ts;
+    let base = clean.model.hammerstein();
+    let (clean_refit, clean_rms) = refit(&base, ts, &clean.steps);
+    let given_clean = rms_mm(&AugmentedModel { base: base.clone(), ts, effects: vec![] }, &clean.steps);
+    println!("seed {seed}, seals-only rig, 0.5 s-ahead RMS (mm) on the proofs' step test");
+    println!("clean: model as identified {given_clean:.2}, dead zone + gain re-fitted {clean_rms:.2}");
+    println!(
+        "{:<36} {:>9} {:>9} {:>7} {:>13} {:>13}",
+        "effect on the rig", "as ident.", "re-fitted", "added", "cand. cut", "cut on clean"
+    );
+    for (name, spec) in cases {
+        let mut effects = Effects::none();
+        effects.parse_assignment(spec).expect("effect");
+        let case = pipe::record(&cfg, &effects, seed);
+        let given = rms_mm(&AugmentedModel { base: case.model.hammerstein(), ts, effects: vec![] }, &case.steps);
+        let (refitted, r) = refit(&case.model.hammerstein(), ts, &case.steps);
+        let duration = case.steps.y.len() as f64 * ts;
+        let grid = candidates(name, duration);
+        let with = with_candidate(&refitted, r, ts, &case.steps, &grid);
+        let with_clean = with_candidate(&clean_refit, clean_rms, ts, &clean.steps, &grid);
+        println!(
+            "{spec:<36} {given:>9.2} {r:>9.2} {:>+7.2} {:>12.0} % {:>12.0} %",
+            r - clean_rms,
+            100.0 * (1.0 - with / r),
+            100.0 * (1.0 - with_clean / clean_rms)
+        );
+    }
+}
