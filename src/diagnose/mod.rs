@@ -17,6 +17,7 @@
 pub mod candidates;
 pub mod evidence;
 pub mod locate;
+pub mod plausible;
 pub mod report;
 pub mod search;
 pub mod select;

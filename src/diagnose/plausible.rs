@@ -1,0 +1,100 @@
+//! Physical plausibility beyond the fit: checks that a fitted effect is the physics it names, not
+//! just a shape that happens to lower the residual (an end stop nothing rests against, an "air
+//! spring" stiffer than the model's own). A candidate that fails one is rejected with the reason.
+
+use super::select::Problem;
+use crate::model::augmented::Effect;
+use crate::model::Hammerstein;
+
+/// Physical plausibility beyond the fit.
+pub fn implausible(p: &Problem, e: &Effect) -> Option<String> {
+    match *e {
+        Effect::EndStop { y_min_m, y_max_m } => stop_not_touched(p, y_min_m, y_max_m),
+        Effect::AirCompressibility { wn_rad_s, .. } => spring_not_softer(&p.base, p.ts, wn_rad_s),
+        _ => None,
+    }
+}
+
+/// An end stop must have the piston resting against it while the command pushes into it
+/// (otherwise it only clips predictions at the data's extremes).
+fn stop_not_touched(p: &Problem, y_min_m: f64, y_max_m: f64) -> Option<String> {
+    // Within a few noise levels, or 1 % of the travel for an elastic stop the piston presses into.
+    let tol = (3.0 * p.ctx.noise + 2e-4).max(0.01 * p.ctx.y_range());
+    let dz = &p.base.deadzone;
+    let share = |pred: &dyn Fn(usize) -> bool| (0..p.y.len()).filter(|&t| pred(t)).count() as f64 / p.y.len() as f64;
+    let at_hi = share(&|t| (p.y[t] - y_max_m).abs() <= tol && p.u[t] > dz.b_r);
+    let at_lo = share(&|t| (p.y[t] - y_min_m).abs() <= tol && p.u[t] < dz.b_l);
+    (at_hi.max(at_lo) < 0.01).then(|| {
+        format!(
+            "the piston rests against neither fitted stop while pushing into it ({:.1} % / {:.1} % of the samples)",
+            100.0 * at_lo,
+            100.0 * at_hi
+        )
+    })
+}
+
+/// Extra dead volume softens the air spring, so its resonance lies below the one the model already
+/// has; a fitted resonance at or above it only adds a lag (what a dead time or the ARX's own
+/// dynamics explain), not a softer spring.
+fn spring_not_softer(base: &Hammerstein, ts: f64, wn_rad_s: f64) -> Option<String> {
+    let own = own_mode_rad_s(base, ts)?;
+    (wn_rad_s >= own).then(|| {
+        format!(
+            "a softer air spring resonates below the model's own mode ({own:.0} rad/s), not at the fitted \
+             {wn_rad_s:.0} rad/s"
+        )
+    })
+}
+
+/// Natural frequency (rad/s) of the model's own second-order mode: the geometric mean of the two
+/// slowest continuous-time poles besides the integrator (|s| < 1 rad/s). `None` when the ARX has
+/// fewer than two such poles (a first-order velocity lag has no spring to soften).
+pub(crate) fn own_mode_rad_s(base: &Hammerstein, ts: f64) -> Option<f64> {
+    let z = crate::control::poly::roots(&base.arx.a_poly())?;
+    let mut w: Vec<f64> = z.iter().filter(|z| z.norm() > 0.0).map(|z| (z.ln() / ts).norm()).collect();
+    w.sort_by(f64::total_cmp);
+    if w.first().is_some_and(|&v| v < 1.0) {
+        w.remove(0);
+    }
+    (w.len() >= 2).then(|| (w[0] * w[1]).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Arx, DeadZone};
+
+    /// The ARX (in q⁻¹) of an integrator times continuous poles `s`, sampled exactly (z = e^{s·ts}).
+    fn arx_with_poles(s: &[nalgebra::Complex<f64>], ts: f64) -> Arx {
+        let mut a = vec![nalgebra::Complex::new(1.0, 0.0)];
+        for z in std::iter::once(nalgebra::Complex::new(1.0, 0.0)).chain(s.iter().map(|p| (p * ts).exp())) {
+            let mut next = a.clone();
+            next.push(nalgebra::Complex::new(0.0, 0.0));
+            for j in 1..next.len() {
+                next[j] -= z * a[j - 1];
+            }
+            a = next;
+        }
+        Arx::new(a.iter().skip(1).map(|c| c.re).collect(), vec![1e-4], 1).unwrap()
+    }
+
+    /// The model's own mode: ωn of a resonant pair, √(p₁p₂) of two real poles, none for one pole;
+    /// and the air-spring rule rejects a series resonance at or above it.
+    #[test]
+    fn own_mode_is_the_natural_frequency_beside_the_integrator() {
+        use nalgebra::Complex;
+        let ts = 0.01;
+        let dz = DeadZone::new(-1.0, 1.0, 1.0, 1.0).unwrap();
+        let model = |poles: &[Complex<f64>]| Hammerstein::new(dz, arx_with_poles(poles, ts)).unwrap();
+        let (wn, zeta) = (26.0, 0.5);
+        let pair = Complex::new(-zeta * wn, wn * (1.0f64 - zeta * zeta).sqrt());
+        let resonant = model(&[pair, pair.conj()]);
+        assert!((own_mode_rad_s(&resonant, ts).unwrap() - wn).abs() < 1e-6 * wn);
+        let damped = model(&[Complex::new(-14.0, 0.0), Complex::new(-80.0, 0.0)]);
+        assert!((own_mode_rad_s(&damped, ts).unwrap() - (14.0f64 * 80.0).sqrt()).abs() < 1e-6);
+        assert_eq!(own_mode_rad_s(&model(&[Complex::new(-16.7, 0.0)]), ts), None);
+        assert!(spring_not_softer(&resonant, ts, 30.0).is_some());
+        assert!(spring_not_softer(&resonant, ts, 20.0).is_none());
+        assert!(spring_not_softer(&model(&[Complex::new(-16.7, 0.0)]), ts, 40.0).is_none());
+    }
+}
