@@ -83,9 +83,9 @@ fn clean_default_rig_gives_no_finding() {
 
 /// The dead-time proof on the default rig (carriage friction, 350 N·s/m). The estimate is low by a
 /// near-constant 5–7 ms (23.4–25.0 ms on seeds 1–5; a 50 ms delay comes out at 42–45 ms), as if the
-/// identified model were that much slower than the rig's step-test response; tolerance −8 / +5 ms. Before the air-spring
-/// plausibility rule (a softer spring must resonate below the model's own mode) seeds 1, 4 and 5
-/// named a 36–43 rad/s series resonance here instead.
+/// identified model were that much slower than the rig's step-test response; tolerance −8 / +5 ms.
+/// Before the air-spring plausibility rule (a softer spring must resonate below the model's own
+/// mode) seeds 1, 4 and 5 named a 36–43 rad/s series resonance here instead.
 #[test]
 fn default_rig_dead_time_is_named_and_measured() {
     named_or_silent_on(&RigConfig::default(), &SEEDS_5, "dead_time=0.03", "dead_time", "delay_s", 0.022..=0.035, 3);

@@ -6,7 +6,7 @@ use super::select::Problem;
 use crate::model::augmented::Effect;
 use crate::model::Hammerstein;
 
-/// Physical plausibility beyond the fit.
+/// Why the fitted `e` is not the physics it names, or `None` when nothing speaks against it.
 pub fn implausible(p: &Problem, e: &Effect) -> Option<String> {
     match *e {
         Effect::EndStop { y_min_m, y_max_m } => stop_not_touched(p, y_min_m, y_max_m),
@@ -49,7 +49,7 @@ fn spring_not_softer(base: &Hammerstein, ts: f64, wn_rad_s: f64) -> Option<Strin
 /// Natural frequency (rad/s) of the model's own second-order mode: the geometric mean of the two
 /// slowest continuous-time poles besides the integrator (|s| < 1 rad/s). `None` when the ARX has
 /// fewer than two such poles (a first-order velocity lag has no spring to soften).
-pub(crate) fn own_mode_rad_s(base: &Hammerstein, ts: f64) -> Option<f64> {
+fn own_mode_rad_s(base: &Hammerstein, ts: f64) -> Option<f64> {
     let z = crate::control::poly::roots(&base.arx.a_poly())?;
     let mut w: Vec<f64> = z.iter().filter(|z| z.norm() > 0.0).map(|z| (z.ln() / ts).norm()).collect();
     w.sort_by(f64::total_cmp);
@@ -63,13 +63,15 @@ pub(crate) fn own_mode_rad_s(base: &Hammerstein, ts: f64) -> Option<f64> {
 mod tests {
     use super::*;
     use crate::model::{Arx, DeadZone};
+    use nalgebra::Complex;
 
     /// The ARX (in q⁻¹) of an integrator times continuous poles `s`, sampled exactly (z = e^{s·ts}).
-    fn arx_with_poles(s: &[nalgebra::Complex<f64>], ts: f64) -> Arx {
-        let mut a = vec![nalgebra::Complex::new(1.0, 0.0)];
-        for z in std::iter::once(nalgebra::Complex::new(1.0, 0.0)).chain(s.iter().map(|p| (p * ts).exp())) {
+    fn arx_with_poles(s: &[Complex<f64>], ts: f64) -> Arx {
+        let one = Complex::new(1.0, 0.0);
+        let mut a = vec![one];
+        for z in std::iter::once(one).chain(s.iter().map(|p| (p * ts).exp())) {
             let mut next = a.clone();
-            next.push(nalgebra::Complex::new(0.0, 0.0));
+            next.push(Complex::new(0.0, 0.0));
             for j in 1..next.len() {
                 next[j] -= z * a[j - 1];
             }
@@ -82,7 +84,6 @@ mod tests {
     /// and the air-spring rule rejects a series resonance at or above it.
     #[test]
     fn own_mode_is_the_natural_frequency_beside_the_integrator() {
-        use nalgebra::Complex;
         let ts = 0.01;
         let dz = DeadZone::new(-1.0, 1.0, 1.0, 1.0).unwrap();
         let model = |poles: &[Complex<f64>]| Hammerstein::new(dz, arx_with_poles(poles, ts)).unwrap();
