@@ -5,6 +5,9 @@
 //! rig". Exhaustive grids with the standard k-step predictor (`epa simulate --horizon 50`), not the
 //! diagnosis' criterion: a measurement of the data, independent of the search.
 //!
+//! Then where the clean floor sits: its share by time since the last reference step, and what a
+//! dead zone with curved slopes (fitted the same way) would take off it.
+//!
 //! `cargo run --release --example concealment -- [SEED]`
 #[path = "../tests/diagnose_support/rig.rs"]
 #[allow(dead_code)]
@@ -57,6 +60,66 @@ fn refit(base: &Hammerstein, ts: f64, rec: &Recording) -> (Hammerstein, f64) {
         })
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .unwrap()
+}
+
+/// `u` pre-distorted so that the straight dead zone `b_l`/`b_r` acts as one with slopes that
+/// flatten by `c` per volt beyond each break point (`c < 0`: steepen): `(u − b) / (1 + c·|u − b|)`.
+fn curved(u: &[f64], b_l: f64, b_r: f64, c: f64) -> Vec<f64> {
+    let bend = |d: f64| d / (1.0 + c * d.abs()).max(0.05);
+    u.iter().map(|&u| if u > b_r { b_r + bend(u - b_r) } else if u < b_l { b_l + bend(u - b_l) } else { u }).collect()
+}
+
+/// The plain model re-fitted with curved slopes (break points ±0.3 V, gain 0.6–1.6, curvature
+/// −0.15…1.5 /V): RMS and curvature of the best.
+fn curved_refit(base: &Hammerstein, ts: f64, rec: &Recording) -> (f64, f64) {
+    let dz = base.deadzone;
+    let mut cands = vec![];
+    for bl in grid(dz.b_l - 0.3, dz.b_l + 0.3, 5) {
+        for br in grid(dz.b_r - 0.3, dz.b_r + 0.3, 5) {
+            for g in grid(0.6, 1.6, 11) {
+                for c in grid(-0.15, 1.5, 12) {
+                    cands.push((bl, br, g, c));
+                }
+            }
+        }
+    }
+    cands
+        .into_par_iter()
+        .map(|(bl, br, g, c)| {
+            let m = AugmentedModel { base: variant(base, bl, br, g), ts, effects: vec![] };
+            let u = curved(&rec.u, bl, br, c);
+            let p = m.predict(&u, &rec.y, K);
+            let n = rec.y.len() - SKIP;
+            let rms = 1e3 * (rec.y[SKIP..].iter().zip(&p[SKIP..]).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n as f64).sqrt();
+            (rms, c)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .unwrap()
+}
+
+/// Shares of `m`'s squared 0.5 s-ahead error on `rec` by time since the last reference step, and
+/// the mean error in the middle window, positive along the step (> 0: the rig runs ahead of the model).
+fn shares_since_step(m: &Hammerstein, ts: f64, rec: &Recording, edges: &[f64; 2]) -> (Vec<f64>, f64) {
+    let p = AugmentedModel { base: m.clone(), ts, effects: vec![] }.predict(&rec.u, &rec.y, K);
+    let r = rec.r.as_ref().expect("the step test records its reference");
+    let mut bins = vec![0.0; edges.len() + 1];
+    let (mut last, mut dir) = (0, 0.0);
+    let (mut ahead, mut n) = (0.0, 0);
+    for k in SKIP..rec.y.len() {
+        if (r[k] - r[k - 1]).abs() > 1e-9 {
+            last = k;
+            dir = (r[k] - r[k - 1]).signum();
+        }
+        let t = (k - last) as f64 * ts;
+        let bin = edges.iter().take_while(|&&e| t >= e).count();
+        bins[bin] += (rec.y[k] - p[k]).powi(2);
+        if bin == 1 && dir != 0.0 {
+            ahead += dir * (rec.y[k] - p[k]);
+            n += 1;
+        }
+    }
+    let total: f64 = bins.iter().sum();
+    (bins.iter().map(|b| 100.0 * b / total).collect(), 1e3 * ahead / n.max(1) as f64)
 }
 
 /// The best RMS of `refitted` (RMS `without`) with one of `effects` added, the gain re-fitted
@@ -121,6 +184,15 @@ fn main() {
     let given_clean = rms_mm(&AugmentedModel { base: base.clone(), ts, effects: vec![] }, &clean.steps);
     println!("seed {seed}, seals-only rig, 0.5 s-ahead RMS (mm) on the proofs' step test");
     println!("clean: model as identified {given_clean:.2}, dead zone + gain re-fitted {clean_rms:.2}");
+    let edges = [0.1, 0.8];
+    let (sh, ahead) = shares_since_step(&clean_refit, ts, &clean.steps, &edges);
+    println!(
+        "where it sits: {:.0} % of its square in the first 0.1 s after a reference step, {:.0} % in 0.1–0.8 s \
+         (mean error there {ahead:+.1} mm, positive along the step), {:.0} % later",
+        sh[0], sh[1], sh[2]
+    );
+    let (curved_rms, c) = curved_refit(&base, ts, &clean.steps);
+    println!("with curved slopes re-fitted the same way: {curved_rms:.2} (best curvature {c:+.2} /V)\n");
     println!(
         "{:<36} {:>9} {:>9} {:>7} {:>13} {:>13}",
         "effect on the rig", "as ident.", "re-fitted", "added", "cand. cut", "cut on clean"
