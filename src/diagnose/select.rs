@@ -61,7 +61,8 @@ impl Thresholds {
     /// A noise estimate of 0 or NaN (a noise-free or quantised recording) counts as near: the
     /// stricter threshold is the safe side when the floor is unknown.
     pub fn min_rel_for(&self, round: usize, base_rms: f64, noise: f64) -> f64 {
-        let near = !(noise > 0.0) || !(base_rms >= self.near_noise_factor * noise);
+        let far = noise > 0.0 && base_rms >= self.near_noise_factor * noise;
+        let near = !far;
         if round == 0 {
             self.min_rel_improvement
         } else if near {
@@ -275,7 +276,7 @@ impl Problem<'_> {
         let unflat = |x: &[f64]| unflatten(&s.fitted, x);
         let f = |x: &[f64]| self.best_gain(&self.effects_of(&unflat(x)), s.gain, &self.fit_idx).1;
         let cfg = pso_config(bounds.len(), seed);
-        let mut x = minimise(&f, &bounds, &[x0.clone()], &cfg).map(|r| r.best).unwrap_or(x0);
+        let mut x = minimise(f, &bounds, std::slice::from_ref(&x0), &cfg).map(|r| r.best).unwrap_or(x0);
         polish(&bounds, &mut x, 8, &f);
         let fitted = unflat(&x);
         let effects = self.effects_of(&fitted);
@@ -367,7 +368,7 @@ pub fn fit_candidate(p: &Problem, stage: &Stage, c: &Candidate, round: usize) ->
     };
     let f = |x: &[f64]| p.best_gain(&with(x), stage.gain, &p.fit_idx).1;
     let cfg = pso_config(bounds.len(), seed_for(p.seed, c.name, round));
-    let mut x = minimise(&f, &bounds, &[c.neutral.clone()], &cfg).map(|r| r.best).unwrap_or_else(|_| c.neutral.clone());
+    let mut x = minimise(f, &bounds, std::slice::from_ref(&c.neutral), &cfg).map(|r| r.best).unwrap_or_else(|_| c.neutral.clone());
     polish(&bounds, &mut x, 8, &f);
     let (g, _) = p.best_gain(&with(&x), stage.gain, &p.fit_idx);
     let mut joint = stage.clone();

@@ -144,12 +144,10 @@ impl Effect {
                 return bad(format!("u_sat_v must be positive (got {u_sat_v})"))
             }
             Effect::Backlash { play_m } if play_m < 0.0 => return bad(format!("play_m must be >= 0 (got {play_m})")),
-            Effect::LoadChange { at_s, gain_factor, lag_s } => {
-                if at_s < 0.0 || gain_factor <= 0.0 || lag_s < 0.0 {
-                    return bad(format!(
-                        "need at_s >= 0, gain_factor > 0, lag_s >= 0 (got {at_s}, {gain_factor}, {lag_s})"
-                    ));
-                }
+            Effect::LoadChange { at_s, gain_factor, lag_s } if at_s < 0.0 || gain_factor <= 0.0 || lag_s < 0.0 => {
+                return bad(format!(
+                    "need at_s >= 0, gain_factor > 0, lag_s >= 0 (got {at_s}, {gain_factor}, {lag_s})"
+                ))
             }
             Effect::DirectionAsymmetry { asymmetry } if asymmetry.abs() >= 1.0 => {
                 return bad(format!("|asymmetry| must be below 1 (got {asymmetry})"))
@@ -307,8 +305,8 @@ impl AugmentedModel {
                 c.correct(&mut obs, yt);
             }
             scratch.clone_from(&obs);
-            for s in origin..t {
-                c.step(&mut scratch, v[s]);
+            for &vs in &v[origin..t] {
+                c.step(&mut scratch, vs);
             }
             out.push(c.output(&scratch));
         }

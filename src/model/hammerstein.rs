@@ -54,6 +54,7 @@ impl Hammerstein {
         let mut out = y.to_vec();
         let mut yw = vec![0.0; na + k];
         let mut uw = vec![0.0; mem];
+        #[allow(clippy::needless_range_loop)] // t indexes y, u and out at different offsets
         for t in start..n {
             // Window yw holds deviations: first the na measured values up to t−k (newest first, at
             // indices k..k+na), then the k predicted values filled in.

@@ -56,9 +56,9 @@ pub fn closed_loop(truth: &AugmentedModel, r: &[f64], seed: u64) -> Recording {
     let dz = truth.base.deadzone;
     let y0 = r[0];
     let mut sim = AugmentedSim::new(truth, y0);
-    for k in 0..n {
+    for &rk in r {
         let ym = sim.output() + noise.sample(&mut rng);
-        let e = r[k] - ym;
+        let e = rk - ym;
         let mut uk = kp * e;
         if e.abs() > 3e-4 {
             uk += if e > 0.0 { dz.b_r } else { dz.b_l };
