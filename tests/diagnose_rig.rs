@@ -28,13 +28,22 @@ fn diagnose_each_seed(seeds: &[u64], spec: Option<&str>) -> Vec<(u64, epa::diagn
 }
 
 fn diagnose_each_seed_on(cfg: &RigConfig, seeds: &[u64], spec: Option<&str>) -> Vec<(u64, epa::diagnose::Diagnosis)> {
+    diagnose_each_seed_with(cfg, &pipe::Pipeline::proofs(cfg), seeds, spec)
+}
+
+fn diagnose_each_seed_with(
+    cfg: &RigConfig,
+    pipeline: &pipe::Pipeline,
+    seeds: &[u64],
+    spec: Option<&str>,
+) -> Vec<(u64, epa::diagnose::Diagnosis)> {
     let mut effects = Effects::none();
     if let Some(s) = spec {
         effects.parse_assignment(s).unwrap();
     }
     seeds
         .par_iter()
-        .map(|&seed| (seed, pipe::run(&pipe::record(cfg, &effects, seed), seed).diagnosis))
+        .map(|&seed| (seed, pipe::run(&pipe::record_with(cfg, &effects, seed, pipeline), seed).diagnosis))
         .collect()
 }
 
@@ -45,8 +54,22 @@ fn named_or_silent(seeds: &[u64], spec: &str, effect: &str, param: &str, truth: 
 }
 
 fn named_or_silent_on(cfg: &RigConfig, seeds: &[u64], spec: &str, effect: &str, param: &str, truth: std::ops::RangeInclusive<f64>, min_named: usize) {
+    named_or_silent_with(cfg, &pipe::Pipeline::proofs(cfg), seeds, spec, effect, param, truth, min_named)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn named_or_silent_with(
+    cfg: &RigConfig,
+    pipeline: &pipe::Pipeline,
+    seeds: &[u64],
+    spec: &str,
+    effect: &str,
+    param: &str,
+    truth: std::ops::RangeInclusive<f64>,
+    min_named: usize,
+) {
     let mut named = 0;
-    for (seed, d) in diagnose_each_seed_on(cfg, seeds, Some(spec)) {
+    for (seed, d) in diagnose_each_seed_with(cfg, pipeline, seeds, Some(spec)) {
         let Some(top) = d.findings.first() else {
             eprintln!("{spec} seed {seed}: no finding");
             continue;
@@ -115,6 +138,27 @@ fn rig_end_stop_is_named_with_its_position() {
 #[test]
 fn default_rig_end_stop_is_named_with_its_position() {
     named_or_silent_on(&RigConfig::default(), &SEEDS_5, "end_stop=0.33", "end_stop", "y_max_m", 0.328..=0.345, 4);
+}
+
+/// The richer pipeline (`pipe::Pipeline::rich`: fifth-order ARX, 9 s of warm-up) must stay silent
+/// on a healthy rig too: seeds 1–5 here; 1–8 give no finding today.
+#[test]
+fn rich_model_clean_rig_gives_no_finding() {
+    let cfg = pipe::rig_config();
+    for (seed, d) in diagnose_each_seed_with(&cfg, &pipe::Pipeline::rich(&cfg), &SEEDS_5, None) {
+        let f: Vec<String> = d.findings.iter().map(|f| format!("{} {:?}", f.effect, f.score)).collect();
+        assert!(f.is_empty(), "richer model, seed {seed}: invented {f:?}");
+    }
+}
+
+/// The valve's driver clips at ±3 V instead of ±5 V (a worn driver, a wrong supply to the
+/// amplifier). With the proofs' third-order model it is not found (README, "Not yet on the rig");
+/// with the richer one it is named on 5 of 5 seeds at 2.70–3.26 V (7 of 8 on seeds 1–8, the
+/// eighth silent). Tolerance ±0.4 V; at least 4 of 5.
+#[test]
+fn rich_model_valve_saturation_is_named_and_measured() {
+    let cfg = pipe::rig_config();
+    named_or_silent_with(&cfg, &pipe::Pipeline::rich(&cfg), &SEEDS_5, "valve_saturation=3", "valve_saturation", "u_sat_v", 2.6..=3.4, 4);
 }
 
 #[test]

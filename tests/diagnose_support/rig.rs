@@ -67,23 +67,73 @@ pub struct Case {
     pub steps: Recording,
 }
 
+/// How a case is produced: the identification settings, the step-test controller, and how much of
+/// the step test's start is warm-up (run but not recorded).
+#[derive(Clone, Debug)]
+pub struct Pipeline {
+    pub ident: IdentConfig,
+    pub step_controller: ControllerSpec,
+    pub warmup_s: f64,
+}
+
+impl Pipeline {
+    /// The proofs' pipeline on `cfg`: [`ident_config`], [`step_controller`], no warm-up.
+    pub fn proofs(cfg: &RigConfig) -> Self {
+        Pipeline { ident: ident_config(), step_controller: step_controller(cfg), warmup_s: 0.0 }
+    }
+
+    /// The richer model of the valve-saturation proof: fifth-order ARX with five B taps, and the
+    /// step test's first [`RICH_WARMUP_S`] s left out. The richer ARX follows the pneumatic
+    /// transient of the rig's moves better (clean 0.5 s-ahead RMS 2.8–5.5 mm on seeds 1–8, against
+    /// 6.9–11.3 mm with `na = nb = 3`), so the clipped valve's slower moves stand out from a mere
+    /// lower gain. It also follows the working state so closely that the first moves, from the
+    /// initial chamber pressures, differ from it: without the warm-up a clean recording names a
+    /// "load change" at 6 s (seed 1). Both parts are needed (`examples/diagnose_explore.rs`):
+    /// with `na = nb = 3` and the warm-up, 3 V of saturation is named on 1 of 5 seeds, at 4.0 V.
+    pub fn rich(cfg: &RigConfig) -> Self {
+        Pipeline { ident: IdentConfig { na: 5, nb: 5, ..ident_config() }, warmup_s: RICH_WARMUP_S, ..Pipeline::proofs(cfg) }
+    }
+}
+
+/// Warm-up of the richer pipeline's step test (the first steps come at 2, 4, 6 and 8 s).
+pub const RICH_WARMUP_S: f64 = 9.0;
+
+/// `rec` without its first `n` samples (all columns; time keeps its values).
+fn drop_start(rec: &mut Recording, n: usize) {
+    let n = n.min(rec.len());
+    rec.time.drain(..n);
+    rec.u.drain(..n);
+    rec.y.drain(..n);
+    if let Some(r) = rec.r.as_mut() {
+        r.drain(..n);
+    }
+    for (_, col) in rec.extra.iter_mut() {
+        col.drain(..n.min(col.len()));
+    }
+}
+
 /// Identification recording + identification on the healthy rig, then a closed-loop step test on
 /// the rig with `effects` on.
 pub fn record(cfg: &RigConfig, effects: &Effects, seed: u64) -> Case {
+    record_with(cfg, effects, seed, &Pipeline::proofs(cfg))
+}
+
+/// [`record`] with other identification settings or another step-test controller.
+pub fn record_with(cfg: &RigConfig, effects: &Effects, seed: u64, pipeline: &Pipeline) -> Case {
     let n = (IDENT_S / cfg.ts).round() as usize;
     let mut rig = Rig::new(cfg, &Effects::none(), seed).expect("rig");
     let hold = PositionHold { u_max: cfg.u_max, y_ref: 0.5 * cfg.stroke_m, ..PositionHold::default() };
     rig.set_position(hold.y_ref).unwrap();
     let excitation = Excitation::rich(seed).samples(n, cfg.ts).unwrap();
     let ident_rec = record_closed_loop(&mut rig, &excitation, &hold);
-    let id = identify(&ident_rec, &ident_config()).expect("identification");
+    let id = identify(&ident_rec, &pipeline.ident).expect("identification");
     let model = id.model_file("virtual rig");
-    let spec = step_controller(cfg);
-    let mut ctrl = Controller::new(&model.hammerstein(), &spec, model.ts).expect("controller");
+    let mut ctrl = Controller::new(&model.hammerstein(), &pipeline.step_controller, model.ts).expect("controller");
     let r = steps(seed, cfg.ts, STEPS_S, 2.0);
     let mut rig = Rig::new(cfg, effects, seed + 1000).expect("rig");
     rig.set_position(r[0]).unwrap();
-    let steps = closed_loop(&mut rig, &mut ctrl, &r);
+    let mut steps = closed_loop(&mut rig, &mut ctrl, &r);
+    drop_start(&mut steps, (pipeline.warmup_s / cfg.ts).round() as usize);
     Case { model, steps }
 }
 

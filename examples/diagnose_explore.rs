@@ -1,0 +1,138 @@
+//! Exploratory diagnosis runs on the virtual rig, through the proofs' pipeline: the plain model is
+//! identified on the healthy rig, the closed-loop PP step test is recorded with the effects on,
+//! and `epa::diagnose` reads only the two. The options turn the knobs README's "Not yet on the rig"
+//! reports on (rig variant, ARX orders, step-test controller, warm-up, selection horizon). Not a test: it
+//! prints what the diagnosis finds, so a claim about an exploratory run can be re-run.
+//!
+//! `cargo run --release --example diagnose_explore -- --effects "none;coulomb_friction=40" --na 5 --nb 5`
+#[path = "../tests/diagnose_support/rig.rs"]
+#[allow(dead_code)]
+mod pipe;
+
+use clap::{Parser, ValueEnum};
+use epa::control::PoleSpec;
+use epa::diagnose::{diagnose, Diagnosis, Options, Parameter};
+use epa::ident::IdentConfig;
+use epa::rig::{Effects, RigConfig};
+use rayon::prelude::*;
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum RigKind {
+    /// The proofs' rig: seals-only viscous friction (100 N·s/m).
+    Seals,
+    /// The default rig (350 N·s/m).
+    Default,
+    /// The proofs' rig without its own Coulomb friction, stiction and guide friction.
+    NoDry,
+}
+
+#[derive(Parser, Debug)]
+struct Args {
+    /// Cases separated by `;`, effects within a case joined by `+` (`epa rig --effect` syntax);
+    /// `none` is the clean rig.
+    #[arg(long, default_value = "none")]
+    effects: String,
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+    seeds: Vec<u64>,
+    #[arg(long, value_enum, default_value_t = RigKind::Seals)]
+    rig: RigKind,
+    /// ARX orders of the identification (the proofs use 3 and 3).
+    #[arg(long, default_value_t = 3)]
+    na: usize,
+    #[arg(long, default_value_t = 3)]
+    nb: usize,
+    /// Natural frequency of the step-test PP controller, rad/s (the proofs use 20).
+    #[arg(long, default_value_t = 20.0)]
+    wn: f64,
+    /// The diagnosis' long (selection) horizon, s.
+    #[arg(long, default_value_t = 0.5)]
+    horizon: f64,
+    /// Seconds at the start of the step test run as warm-up, not recorded.
+    #[arg(long, default_value_t = 0.0)]
+    warmup: f64,
+    /// Also print the rejected candidates and why.
+    #[arg(long)]
+    rejected: bool,
+}
+
+fn rig(kind: RigKind) -> RigConfig {
+    match kind {
+        RigKind::Seals => pipe::rig_config(),
+        RigKind::Default => RigConfig::default(),
+        RigKind::NoDry => RigConfig { coulomb_n: 0.0, stiction_n: 0.0, guide_friction_coeff: 0.0, ..pipe::rig_config() },
+    }
+}
+
+fn params(p: &[Parameter]) -> String {
+    p.iter().map(|q| format!("{} = {:.4} {}", q.name, q.value, q.unit)).collect::<Vec<_>>().join(", ")
+}
+
+fn report(case: &str, seed: u64, d: &Diagnosis, rejected: bool) -> String {
+    // [1] is the standard k-step predictor at the long horizon, on held-out data.
+    let given = &d.fit_given[1];
+    let mut s = format!(
+        "{case} · seed {seed}: {:.1} s-ahead RMS {:.2} mm as given, {:.2} mm with the gain re-fitted (×{:.3})\n",
+        given.horizon_s,
+        1e3 * given.rms_m,
+        1e3 * d.gain_refit.fit[1].rms_m,
+        d.gain_refit.factor
+    );
+    if d.findings.is_empty() {
+        s += "  no finding\n";
+    }
+    for f in &d.findings {
+        s += &format!(
+            "  FOUND {} ({}): fit {:.1} % → {:.1} %\n",
+            f.effect,
+            params(&f.parameters),
+            f.fit_before[1].nrmse_fit_pct,
+            f.fit_after[1].nrmse_fit_pct
+        );
+    }
+    if rejected {
+        for r in &d.rejected {
+            s += &format!("  rejected {} ({}): {}\n", r.effect, params(&r.parameters), r.reason);
+        }
+    }
+    s
+}
+
+fn main() {
+    let a = Args::parse();
+    let cfg = rig(a.rig);
+    let mut pipeline = pipe::Pipeline::proofs(&cfg);
+    pipeline.ident = IdentConfig { na: a.na, nb: a.nb, ..pipeline.ident };
+    pipeline.step_controller.poles = PoleSpec { wn: a.wn, ..pipeline.step_controller.poles };
+    pipeline.warmup_s = a.warmup;
+    let mut jobs = vec![];
+    for case in a.effects.split(';').map(str::trim) {
+        let mut effects = Effects::none();
+        if case != "none" {
+            for spec in case.split('+') {
+                if let Err(e) = effects.parse_assignment(spec.trim()) {
+                    eprintln!("--effects: {e}");
+                    std::process::exit(2);
+                }
+            }
+        }
+        jobs.extend(a.seeds.iter().map(|&seed| (case.to_string(), effects.clone(), seed)));
+    }
+    println!(
+        "rig {:?}, ARX na = {} nb = {}, step test PP ζ = 1 ωn = {} rad/s after {} s of warm-up, horizon {} s",
+        a.rig, a.na, a.nb, a.wn, a.warmup, a.horizon
+    );
+    let rows: Vec<String> = jobs
+        .par_iter()
+        .map(|(case, effects, seed)| {
+            let c = pipe::record_with(&cfg, effects, *seed, &pipeline);
+            let opts = Options { seed: *seed, long_horizon_s: a.horizon, ..Options::default() };
+            match diagnose(&c.model, &c.steps, &opts, &|_| {}) {
+                Ok(o) => report(case, *seed, &o.diagnosis, a.rejected),
+                Err(e) => format!("{case} · seed {seed}: diagnosis failed: {e}\n"),
+            }
+        })
+        .collect();
+    for r in rows {
+        print!("{r}");
+    }
+}
