@@ -7,7 +7,9 @@
 //! whenever there is one, names that effect (never another), the top one's parameter lies within
 //! the stated tolerance of the rig's truth, and the held-out 0.5 s-ahead fit improves; and the
 //! effect is named on at least 3 seeds (the rest stay silent). One test
-//! has two effects at once (dead time + direction asymmetry).
+//! has two effects at once (dead time + direction asymmetry). Valve saturation is proven with the
+//! richer model (`pipe::Pipeline::rich`, fifth-order ARX and a step-test warm-up), whose clean
+//! rig is checked as well.
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
