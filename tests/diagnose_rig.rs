@@ -9,7 +9,7 @@
 //! effect is named on at least 3 seeds (the rest stay silent). One test
 //! has two effects at once (dead time + direction asymmetry). Valve saturation is proven with the
 //! richer model (`pipe::Pipeline::rich`, fifth-order ARX and a step-test warm-up), whose clean
-//! rig is checked as well.
+//! rig and dead-time proof are checked as well.
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
@@ -142,8 +142,8 @@ fn default_rig_end_stop_is_named_with_its_position() {
     named_or_silent_on(&RigConfig::default(), &SEEDS_5, "end_stop=0.33", "end_stop", "y_max_m", 0.328..=0.345, 4);
 }
 
-/// The richer pipeline (`pipe::Pipeline::rich`: fifth-order ARX, 9 s of warm-up) must stay silent
-/// on a healthy rig too: seeds 1–5 here; 1–8 give no finding today.
+/// The richer pipeline (`pipe::Pipeline::rich`: fifth-order ARX, 9 s of warm-up steps) must stay
+/// silent on a healthy rig too: seeds 1–5 here; 1–8 give no finding today.
 #[test]
 fn rich_model_clean_rig_gives_no_finding() {
     let cfg = pipe::rig_config();
@@ -155,12 +155,20 @@ fn rich_model_clean_rig_gives_no_finding() {
 
 /// The valve's driver clips at ±3 V instead of ±5 V (a worn driver, a wrong supply to the
 /// amplifier). With the proofs' third-order model it is not found (README, "Not yet on the rig");
-/// with the richer one it is named on 5 of 5 seeds at 2.70–3.26 V (7 of 8 on seeds 1–8, the
+/// with the richer one it is named on 5 of 5 seeds at 2.70–3.21 V (7 of 8 on seeds 1–8, the
 /// eighth silent). Tolerance ±0.4 V; at least 4 of 5.
 #[test]
 fn rich_model_valve_saturation_is_named_and_measured() {
     let cfg = pipe::rig_config();
     named_or_silent_with(&cfg, &pipe::Pipeline::rich(&cfg), &SEEDS_5, "valve_saturation=3", "valve_saturation", "u_sat_v", 2.6..=3.4, 4);
+}
+
+/// The richer pipeline keeps the dead-time proof, and measures it without the third-order
+/// model's low lean: 30 ms is named on 8 of 8 seeds at 26.0–31.5 ms. ±5 ms; at least 4 of 5.
+#[test]
+fn rich_model_dead_time_is_named_and_measured() {
+    let cfg = pipe::rig_config();
+    named_or_silent_with(&cfg, &pipe::Pipeline::rich(&cfg), &SEEDS_5, "dead_time=0.03", "dead_time", "delay_s", 0.025..=0.035, 4);
 }
 
 #[test]

@@ -67,8 +67,8 @@ pub struct Case {
     pub steps: Recording,
 }
 
-/// How a case is produced: the identification settings, the step-test controller, and how much of
-/// the step test's start is warm-up (run but not recorded).
+/// How a case is produced: the identification settings, the step-test controller, and how many
+/// seconds of steps run as warm-up before the recorded [`STEPS_S`].
 #[derive(Clone, Debug)]
 pub struct Pipeline {
     pub ident: IdentConfig,
@@ -82,20 +82,21 @@ impl Pipeline {
         Pipeline { ident: ident_config(), step_controller: step_controller(cfg), warmup_s: 0.0 }
     }
 
-    /// The richer model of the valve-saturation proof: fifth-order ARX with five B taps, and the
-    /// step test's first [`RICH_WARMUP_S`] s left out. The richer ARX follows the pneumatic
-    /// transient of the rig's moves better (clean 0.5 s-ahead RMS 2.8–5.5 mm on seeds 1–8, against
-    /// 6.9–11.3 mm with `na = nb = 3`), so the clipped valve's slower moves stand out from a mere
-    /// lower gain. It also follows the working state so closely that the first moves, from the
-    /// initial chamber pressures, differ from it: without the warm-up a clean recording names a
-    /// "load change" at 6 s (seed 1). Both parts are needed (`examples/diagnose_explore.rs`):
-    /// with `na = nb = 3` and the warm-up, 3 V of saturation is named on 1 of 5 seeds, at 4.0 V.
+    /// The richer model of the valve-saturation proof: fifth-order ARX with five B taps, and
+    /// [`RICH_WARMUP_S`] s of steps run before the recorded step test. The richer ARX follows the
+    /// pneumatic transient of the rig's moves better (clean 0.5 s-ahead RMS 2.8–5.4 mm on seeds
+    /// 1–8, against 6.9–11.3 mm with `na = nb = 3`), so the clipped valve's slower moves stand out
+    /// from a mere lower gain. It also follows the working state so closely that the first moves,
+    /// from the initial chamber pressures, differ from it: without the warm-up a clean recording
+    /// names a "load change" at 6 s (seed 1). Both parts are needed (`examples/diagnose_explore.rs`):
+    /// with `na = nb = 3` and the warm-up, 3 V of saturation is named on 2 of 5 seeds (3.35 and
+    /// 3.96 V) and misnamed as a dead time on a third.
     pub fn rich(cfg: &RigConfig) -> Self {
         Pipeline { ident: IdentConfig { na: 5, nb: 5, ..ident_config() }, warmup_s: RICH_WARMUP_S, ..Pipeline::proofs(cfg) }
     }
 }
 
-/// Warm-up of the richer pipeline's step test (the first steps come at 2, 4, 6 and 8 s).
+/// Warm-up of the richer pipeline: steps run before the recorded step test, whose 36 s follow.
 pub const RICH_WARMUP_S: f64 = 9.0;
 
 /// `rec` without its first `n` samples (all columns; time keeps its values).
@@ -129,7 +130,7 @@ pub fn record_with(cfg: &RigConfig, effects: &Effects, seed: u64, pipeline: &Pip
     let id = identify(&ident_rec, &pipeline.ident).expect("identification");
     let model = id.model_file("virtual rig");
     let mut ctrl = Controller::new(&model.hammerstein(), &pipeline.step_controller, model.ts).expect("controller");
-    let r = steps(seed, cfg.ts, STEPS_S, 2.0);
+    let r = steps(seed, cfg.ts, STEPS_S + pipeline.warmup_s, 2.0);
     let mut rig = Rig::new(cfg, effects, seed + 1000).expect("rig");
     rig.set_position(r[0]).unwrap();
     let mut steps = closed_loop(&mut rig, &mut ctrl, &r);
