@@ -47,7 +47,8 @@ struct Args {
     /// The diagnosis' long (selection) horizon, s.
     #[arg(long, default_value_t = 0.5)]
     horizon: f64,
-    /// Seconds at the start of the step test run as warm-up, not recorded.
+    /// Seconds of steps run as warm-up before the recorded 36 s step test; rig effects that act
+    /// at a time (`load_change=T:…`, drifts) count from the warm-up's start.
     #[arg(long, default_value_t = 0.0)]
     warmup: f64,
     /// Also print the rejected candidates and why.

@@ -68,7 +68,8 @@ pub struct Case {
 }
 
 /// How a case is produced: the identification settings, the step-test controller, and how many
-/// seconds of steps run as warm-up before the recorded [`STEPS_S`].
+/// seconds of steps run as warm-up before the recorded [`STEPS_S`]. Rig effects that act at a
+/// time (a load change, a drift) count from the start of the warm-up.
 #[derive(Clone, Debug)]
 pub struct Pipeline {
     pub ident: IdentConfig,
@@ -119,7 +120,7 @@ pub fn record(cfg: &RigConfig, effects: &Effects, seed: u64) -> Case {
     record_with(cfg, effects, seed, &Pipeline::proofs(cfg))
 }
 
-/// [`record`] with other identification settings or another step-test controller.
+/// [`record`] with other identification settings, another step-test controller or a warm-up.
 pub fn record_with(cfg: &RigConfig, effects: &Effects, seed: u64, pipeline: &Pipeline) -> Case {
     let n = (IDENT_S / cfg.ts).round() as usize;
     let mut rig = Rig::new(cfg, &Effects::none(), seed).expect("rig");
