@@ -23,9 +23,14 @@ const K: usize = 50;
 const SKIP: usize = 100;
 
 fn rms_mm(m: &AugmentedModel, rec: &Recording) -> f64 {
-    let p = m.predict(&rec.u, &rec.y, K);
-    let n = rec.y.len() - SKIP;
-    1e3 * (rec.y[SKIP..].iter().zip(&p[SKIP..]).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n as f64).sqrt()
+    rms_mm_on(m, &rec.u, &rec.y)
+}
+
+/// The 0.5 s-ahead RMS (mm) of `m` predicting `y` from the command `u`, after `SKIP` samples.
+fn rms_mm_on(m: &AugmentedModel, u: &[f64], y: &[f64]) -> f64 {
+    let p = m.predict(u, y, K);
+    let n = y.len() - SKIP;
+    1e3 * (y[SKIP..].iter().zip(&p[SKIP..]).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n as f64).sqrt()
 }
 
 /// `base` with break points `b_l`, `b_r` and the ARX gain scaled by `g`.
@@ -87,11 +92,7 @@ fn curved_refit(base: &Hammerstein, ts: f64, rec: &Recording) -> (f64, f64) {
         .into_par_iter()
         .map(|(bl, br, g, c)| {
             let m = AugmentedModel { base: variant(base, bl, br, g), ts, effects: vec![] };
-            let u = curved(&rec.u, bl, br, c);
-            let p = m.predict(&u, &rec.y, K);
-            let n = rec.y.len() - SKIP;
-            let rms = 1e3 * (rec.y[SKIP..].iter().zip(&p[SKIP..]).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n as f64).sqrt();
-            (rms, c)
+            (rms_mm_on(&m, &curved(&rec.u, bl, br, c), &rec.y), c)
         })
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .unwrap()
