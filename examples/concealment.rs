@@ -152,10 +152,8 @@ fn candidates(name: &str, duration: f64) -> Vec<Effect> {
         "load_change" => {
             let mut v = vec![];
             for at in grid(0.1 * duration, 0.9 * duration, 9) {
-                for g in grid(0.7, 1.2, 6) {
-                    for l in grid(0.0, 0.06, 3) {
-                        v.push(Effect::LoadChange { at_s: at, gain_factor: g, lag_s: l });
-                    }
+                for mu in grid(1.0, 3.0, 9) {
+                    v.push(Effect::LoadChange { at_s: at, mass_factor: mu });
                 }
             }
             v

@@ -165,17 +165,24 @@ fn supply_pressure_drift_scales_the_gain_linearly() {
 }
 
 #[test]
-fn load_change_switches_gain_and_adds_a_lag() {
-    let k = 0.05;
-    let a = aug(integrator(k), vec![Effect::LoadChange { at_s: 1.0, gain_factor: 0.5, lag_s: 0.1 }]);
-    let u = vec![1.0; 400];
+fn load_change_slows_the_velocity_lag_and_keeps_the_gain() {
+    // Integrator × a first-order velocity lag τ = 50 ms; from 1 s on the mass is ×2, so τ = 100 ms
+    // (m dv/dt + c v = force). Analytic reference: the velocity's exact ZOH step response.
+    let (k, tau) = (0.05, 0.05);
+    let p: f64 = (-TS / tau).exp();
+    let base = Hammerstein::new(DeadZone::identity(), Arx::new(vec![-(1.0 + p), p], vec![k * TS * (1.0 - p)], 1).unwrap())
+        .unwrap();
+    let a = aug(base, vec![Effect::LoadChange { at_s: 1.0, mass_factor: 2.0 }]);
+    // At rest until 1 s, then a unit command: the heavier mass's response from rest.
+    let u: Vec<f64> = (0..400).map(|t| if t >= 100 { 1.0 } else { 0.0 }).collect();
     let y = a.simulate(&u, 0.0);
     let vel = |t: usize| (y[t + 1] - y[t]) / TS;
-    assert_relative_eq!(vel(50), k, max_relative = 1e-12);
-    // After the switch the velocity relaxes from K to K/2 with time constant 0.1 s.
-    let rel = |t: usize| (vel(t) - 0.5 * k) / (0.5 * k);
-    assert_relative_eq!(rel(100 + 10), (-0.1f64 / 0.1).exp(), max_relative = 0.12);
-    assert_relative_eq!(vel(399 - 1), 0.5 * k, max_relative = 1e-3);
+    for j in [5usize, 10, 20, 50, 200] {
+        let expect = k * (1.0 - (-((j + 1) as f64) * TS / (2.0 * tau)).exp());
+        assert_relative_eq!(vel(100 + j), expect, max_relative = 1e-9);
+    }
+    // The velocity gain is unchanged: the same steady velocity as before the change.
+    assert_relative_eq!(vel(398), k, max_relative = 1e-6);
 }
 
 #[test]
@@ -271,7 +278,7 @@ fn every_effect_is_predicted_exactly_on_its_own_noise_free_data() {
         Effect::CoulombFriction { kinetic_v: 0.2, breakaway_v: 0.5, breakaway_charge_v_s: 0.02, stick_velocity_m_s: 0.003 },
         Effect::DirectionAsymmetry { asymmetry: 0.1 },
         Effect::SupplyPressureDrift { gain_rate_per_s: -0.01 },
-        Effect::LoadChange { at_s: 2.0, gain_factor: 0.8, lag_s: 0.05 },
+        Effect::LoadChange { at_s: 2.0, mass_factor: 1.6 },
         Effect::AirCompressibility { wn_rad_s: 40.0, zeta: 0.4 },
         Effect::EndStop { y_min_m: -0.05, y_max_m: 0.06 },
         Effect::Backlash { play_m: 0.001 },

@@ -44,7 +44,7 @@ fn cases() -> Vec<(Effect, &'static str, f64, f64)> {
         (Effect::Backlash { play_m: 0.001 }, "play_m", 0.001, 0.0003),
         (Effect::SupplyPressureDrift { gain_rate_per_s: -0.006 }, "gain_rate_per_s", -0.006, 0.0015),
         // Located to within one step hold (the change is only visible when the piston moves).
-        (Effect::LoadChange { at_s: 14.0, gain_factor: 0.85, lag_s: 0.05 }, "at_s", 14.0, 2.1),
+        (Effect::LoadChange { at_s: 14.0, mass_factor: 1.5 }, "mass_factor", 1.5, 0.1),
         (Effect::SensorDrift { rate_m_s: 2e-4 }, "rate_m_s", 2e-4, 5e-5),
         (Effect::DirectionAsymmetry { asymmetry: 0.15 }, "asymmetry", 0.15, 0.03),
         (Effect::AirCompressibility { wn_rad_s: 40.0, zeta: 0.3 }, "wn_rad_s", 40.0, 6.0),

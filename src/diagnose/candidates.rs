@@ -115,9 +115,10 @@ pub fn library(ctx: &Context) -> Vec<Candidate> {
         },
         Candidate {
             name: "load_change",
-            params: vec![p("at_s", "s", 0.05 * t, 0.95 * t), p("gain_factor", "1", 0.5, 2.0), p("lag_s", "s", 0.0, 0.3)],
-            neutral: vec![0.5 * t, 1.0, 0.0],
-            build: |x, _| Effect::LoadChange { at_s: x[0], gain_factor: x[1], lag_s: x[2] },
+            // From a third of the load to four times it (the paper's loads span 3.1–23.5 kg).
+            params: vec![p("at_s", "s", 0.1 * t, 0.9 * t), p("mass_factor", "1", 0.3, 4.0)],
+            neutral: vec![0.5 * t, 1.0],
+            build: |x, _| Effect::LoadChange { at_s: x[0], mass_factor: x[1] },
         },
         Candidate {
             name: "air_compressibility",

@@ -182,27 +182,37 @@ pub fn explain(i: &Inputs) -> Explained {
                 i.supply_pressure_pa.map_or(String::new(), |ps| format!(", ≈ {:.0} Pa/s", gain_rate_per_s * ps))
             )
         }
-        Effect::LoadChange { at_s, gain_factor, lag_s } => {
+        Effect::LoadChange { at_s, mass_factor } => {
             let at = (at_s / ts).round() as usize;
             let after_share: f64 =
                 i.idx.iter().filter(|&&t| t >= at).map(|&t| removed[t]).sum::<f64>() / removed_total.max(1e-300);
             numbers.insert("at_s".into(), json!(at_s));
             numbers.insert("removed_energy_share_after_change".into(), json!(after_share));
             numbers.insert("time_share_after_change".into(), json!(1.0 - at_s / duration));
+            let arx = &p.stage_model(i.after).base.arx;
+            let modes = crate::model::mode::mode_frequency(arx, ts)
+                .zip(crate::model::mode::heavier(arx, mass_factor, ts).and_then(|h| crate::model::mode::mode_frequency(&h, ts)));
+            let mode_text = match modes {
+                Some((w0, w1)) => {
+                    let hz = |w: f64| w / (2.0 * std::f64::consts::PI);
+                    derived.push(param("mode_frequency_before_hz", hz(w0), "Hz"));
+                    derived.push(param("mode_frequency_after_hz", hz(w1), "Hz"));
+                    format!(", which moves the mode between valve flow and piston velocity from {:.1} Hz to {:.1} Hz", hz(w0), hz(w1))
+                }
+                None => String::new(),
+            };
             text.push(format!(
-                "From t = {:.2} s on the plant responds differently (gain ×{gain_factor:.2}, an extra lag of {:.0} ms); {} \
-                 of the residual energy this removes lies after the change, which is {} of the recording.",
+                "From t = {:.2} s on the plant responds as if its moving mass were ×{mass_factor:.2}{mode_text}; {} of the \
+                 residual energy this removes lies after the change, which is {} of the recording.",
                 i.t0 + at_s,
-                lag_s * 1e3,
                 pct(after_share),
                 pct(1.0 - at_s / duration)
             ));
             format!(
-                "The model misses a change of the load at about t = {:.1} s: after it the gain is ×{gain_factor:.2} and the \
-                 response lags by an extra {:.0} ms{}.",
+                "The model misses a change of the load at about t = {:.1} s: the moving mass is ×{mass_factor:.2} after it \
+                 ({} load).",
                 i.t0 + at_s,
-                lag_s * 1e3,
-                if lag_s > 0.01 { " (a heavier moving mass)" } else { "" }
+                if mass_factor > 1.0 { "a heavier" } else { "a lighter" }
             )
         }
         Effect::DirectionAsymmetry { asymmetry } => {

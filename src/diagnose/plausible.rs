@@ -2,17 +2,46 @@
 //! just a shape that happens to lower the residual (an end stop nothing rests against, an "air
 //! spring" stiffer than the model's own). A candidate that fails one is rejected with the reason.
 
-use super::select::Problem;
+use super::select::{Problem, Stage};
 use crate::model::augmented::Effect;
 use crate::model::Hammerstein;
 
-/// Why the fitted `e` is not the physics it names, or `None` when nothing speaks against it.
-pub fn implausible(p: &Problem, e: &Effect) -> Option<String> {
+/// Why the fitted `e`, the newest effect of `joint`, is not the physics it names, or `None` when
+/// nothing speaks against it.
+pub fn implausible(p: &Problem, joint: &Stage, e: &Effect) -> Option<String> {
     match *e {
         Effect::EndStop { y_min_m, y_max_m } => stop_not_touched(p, y_min_m, y_max_m),
         Effect::AirCompressibility { wn_rad_s, .. } => spring_not_softer(&p.base, p.ts, wn_rad_s),
+        Effect::LoadChange { at_s, mass_factor } => not_a_change(p, joint, at_s, mass_factor),
         _ => None,
     }
+}
+
+/// A load change is a change: the recording before it must fit the mass the model had better than
+/// the fitted one. When the new mass fits the part before the change as well, the model's mode is
+/// off throughout (what a re-identification fixes), and the fitted time only marks where the
+/// search stopped looking.
+fn not_a_change(p: &Problem, joint: &Stage, at_s: f64, mass_factor: f64) -> Option<String> {
+    let at = ((at_s / p.ts).round() as usize).min(p.y.len());
+    let before: Vec<usize> = (0..at).collect();
+    let from_start: Vec<Effect> = joint
+        .effects
+        .iter()
+        .map(|e| match e {
+            Effect::LoadChange { mass_factor, .. } => Effect::LoadChange { at_s: 0.0, mass_factor: *mass_factor },
+            other => other.clone(),
+        })
+        .collect();
+    let as_fitted = p.sse(&p.stage_model(joint), &before);
+    let heavier_throughout = p.sse(&p.stage_model(&Stage { effects: from_start, ..joint.clone() }), &before);
+    (heavier_throughout <= as_fitted).then(|| {
+        format!(
+            "the {:.1} s before the fitted change fit the mass × {mass_factor:.2} as well as the model's own \
+             (residual energy {:.0} % of it): the model's mode is off throughout, no load changed",
+            at_s,
+            100.0 * heavier_throughout / as_fitted.max(1e-300)
+        )
+    })
 }
 
 /// An end stop must have the piston resting against it while the command pushes into it

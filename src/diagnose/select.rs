@@ -438,7 +438,7 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
                 if rel_improvement < min_rel {
                     reasons.push(format!("residual RMS reduced by {:.1} % < {:.0} %", 100.0 * rel_improvement, 100.0 * min_rel));
                 }
-                if let Some(why) = plausible::implausible(p, &effect) {
+                if let Some(why) = plausible::implausible(p, &joint, &effect) {
                     reasons.push(why);
                 }
                 if let Err(e) = effect.validate(p.ts) {

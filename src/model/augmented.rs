@@ -6,7 +6,7 @@
 //!
 //! ```text
 //! u ─ valve_saturation ─ dead_time ─ coulomb_friction ─ dead-zone ─ direction_asymmetry
-//!   ─ supply_pressure_drift ─ load_change ─ air_compressibility ─ ARX (+ end_stop) = piston x
+//!   ─ supply_pressure_drift ─ air_compressibility ─ ARX (+ load_change, end_stop) = piston x
 //!   ─ backlash ─ sensor_drift ─ measured y
 //! ```
 //!
@@ -47,9 +47,9 @@ pub enum Effect {
     Backlash { play_m: f64 },
     /// The valve gain drifts linearly in time, `1 + gain_rate_per_s · t` (supply pressure drifting).
     SupplyPressureDrift { gain_rate_per_s: f64 },
-    /// From `at_s` on, the gain is multiplied by `gain_factor` and the flow reaches the piston through
-    /// an extra first-order lag `lag_s` (a heavier moving mass responds more slowly).
-    LoadChange { at_s: f64, gain_factor: f64, lag_s: f64 },
+    /// From `at_s` on, the moving mass is × `mass_factor`: the ARX's mode between flow and velocity
+    /// (the air spring) slows, the velocity gain stays (see [`super::mode`]).
+    LoadChange { at_s: f64, mass_factor: f64 },
     /// Gain for extending (u_d > 0) is `1 + asymmetry`, for retracting `1 − asymmetry`.
     DirectionAsymmetry { asymmetry: f64 },
     /// The pneumatic spring: a second-order lag (unit static gain) between flow and piston velocity.
@@ -60,7 +60,7 @@ pub enum Effect {
     EndStop { y_min_m: f64, y_max_m: f64 },
 }
 
-/// The §7 names, in signal-chain order.
+/// The §7 names, in signal-chain order (load_change acts on the ARX itself).
 pub const EFFECT_NAMES: [&str; 10] = [
     "valve_saturation",
     "dead_time",
@@ -104,9 +104,7 @@ impl Effect {
             Effect::ValveSaturation { u_sat_v } => vec![("u_sat_v", u_sat_v, "V")],
             Effect::Backlash { play_m } => vec![("play_m", play_m, "m")],
             Effect::SupplyPressureDrift { gain_rate_per_s } => vec![("gain_rate_per_s", gain_rate_per_s, "1/s")],
-            Effect::LoadChange { at_s, gain_factor, lag_s } => {
-                vec![("at_s", at_s, "s"), ("gain_factor", gain_factor, "1"), ("lag_s", lag_s, "s")]
-            }
+            Effect::LoadChange { at_s, mass_factor } => vec![("at_s", at_s, "s"), ("mass_factor", mass_factor, "1")],
             Effect::DirectionAsymmetry { asymmetry } => vec![("asymmetry", asymmetry, "1")],
             Effect::AirCompressibility { wn_rad_s, zeta } => {
                 vec![("wn_rad_s", wn_rad_s, "rad/s"), ("zeta", zeta, "1")]
@@ -144,10 +142,8 @@ impl Effect {
                 return bad(format!("u_sat_v must be positive (got {u_sat_v})"))
             }
             Effect::Backlash { play_m } if play_m < 0.0 => return bad(format!("play_m must be >= 0 (got {play_m})")),
-            Effect::LoadChange { at_s, gain_factor, lag_s } if at_s < 0.0 || gain_factor <= 0.0 || lag_s < 0.0 => {
-                return bad(format!(
-                    "need at_s >= 0, gain_factor > 0, lag_s >= 0 (got {at_s}, {gain_factor}, {lag_s})"
-                ))
+            Effect::LoadChange { at_s, mass_factor } if at_s < 0.0 || mass_factor <= 0.0 => {
+                return bad(format!("need at_s >= 0 and mass_factor > 0 (got {at_s}, {mass_factor})"))
             }
             Effect::DirectionAsymmetry { asymmetry } if asymmetry.abs() >= 1.0 => {
                 return bad(format!("|asymmetry| must be below 1 (got {asymmetry})"))
@@ -195,6 +191,12 @@ impl AugmentedModel {
             e.validate(self.ts)?;
             if self.effects[..i].iter().any(|o| o.name() == e.name()) {
                 return Err(ModelError::Invalid(format!("effect {} appears more than once", e.name())));
+            }
+            if matches!(e, Effect::LoadChange { .. }) && super::mode::heavier(&self.base.arx, 2.0, self.ts).is_none() {
+                return Err(ModelError::Invalid(format!(
+                    "effect load_change: the ARX (na = {}) has no mode besides the integrator for a heavier mass to slow",
+                    self.base.arx.na()
+                )));
             }
         }
         Ok(())
@@ -387,10 +389,10 @@ struct Friction {
     stick: f64,
 }
 
+/// From `at` (s) on, the ARX of the heavier mass.
 struct Load {
     at: f64,
-    gain: f64,
-    pole: f64,
+    arx: super::Arx,
 }
 
 /// Tustin-discretised `wn² / (s² + 2ζ wn s + wn²)`: `y = b0 (x + 2x₁ + x₂) − a1 y₁ − a2 y₂`.
@@ -425,8 +427,6 @@ struct State {
     x: Vec<f64>,
     /// Processed inputs to the ARX, newest first: `ud[0]` = input at t−1.
     ud: Vec<f64>,
-    lag: f64,
-    lag_on: bool,
     /// Biquad memory: inputs x₁, x₂, outputs y₁, y₂.
     air: [f64; 4],
     /// Backlash output (measured-side position, deviation from y0, without sensor drift).
@@ -473,9 +473,11 @@ impl Chain {
                 }
                 Effect::DirectionAsymmetry { asymmetry } => c.asym = asymmetry,
                 Effect::SupplyPressureDrift { gain_rate_per_s } => c.drift_gain = gain_rate_per_s,
-                Effect::LoadChange { at_s, gain_factor, lag_s } => {
-                    let pole = if lag_s > 0.0 { (-ts / lag_s).exp() } else { 0.0 };
-                    c.load = Some(Load { at: at_s, gain: gain_factor, pole });
+                Effect::LoadChange { at_s, mass_factor } => {
+                    // An ARX without a mode (validated against in `AugmentedModel::validate`;
+                    // possible only inside the optimiser) keeps its ARX.
+                    let arx = super::mode::heavier(&c.m.arx, mass_factor, ts).unwrap_or_else(|| c.m.arx.clone());
+                    c.load = Some(Load { at: at_s, arx });
                 }
                 Effect::AirCompressibility { wn_rad_s, zeta } => {
                     // Pre-warped so the resonance sits at wn exactly.
@@ -526,8 +528,6 @@ impl Chain {
             t: 0,
             x: vec![0.0; self.nx],
             ud: vec![0.0; self.m.arx.input_memory()],
-            lag: 0.0,
-            lag_on: false,
             air: [0.0; 4],
             b: 0.0,
             charge: 0.0,
@@ -571,18 +571,6 @@ impl Chain {
         if self.drift_gain != 0.0 {
             d *= (1.0 + self.drift_gain * tau).max(0.0);
         }
-        if let Some(l) = &self.load {
-            if tau >= l.at - 1e-9 * self.ts {
-                if !s.lag_on {
-                    // The lag starts from the flow just before the change: no jump at the switch.
-                    s.lag_on = true;
-                    s.lag = d;
-                }
-                d *= l.gain;
-                s.lag = l.pole * s.lag + (1.0 - l.pole) * d;
-                d = s.lag;
-            }
-        }
         if let Some(q) = &self.air {
             let a = &mut s.air;
             let out = q.b0 * (d + 2.0 * a[0] + a[1]) - q.a1 * a[2] - q.a2 * a[3];
@@ -590,7 +578,11 @@ impl Chain {
             d = out;
         }
         super::push_front(&mut s.ud, d);
-        let mut xn = self.m.arx.next_output(&s.x, &s.ud);
+        let arx = match &self.load {
+            Some(l) if tau >= l.at - 1e-9 * self.ts => &l.arx,
+            _ => &self.m.arx,
+        };
+        let mut xn = arx.next_output(&s.x, &s.ud);
         if let Some((lo, hi)) = self.stop {
             xn = xn.clamp(lo, hi);
         }

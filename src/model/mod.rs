@@ -6,6 +6,7 @@ mod arx;
 mod deadzone;
 mod file;
 mod hammerstein;
+pub mod mode;
 mod plant;
 
 use std::path::Path;

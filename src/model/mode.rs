@@ -1,0 +1,155 @@
+//! The ARX's mechanical mode, and what a heavier moving mass does to it (the `load_change` effect).
+//!
+//! In a pneumatic cylinder the valve's flow sets the piston velocity, so a heavier load hardly
+//! changes the velocity gain: it slows the mode between flow and velocity. For the air spring,
+//! `m s² + c s + k`, mass × μ divides both lower coefficients of the monic `s² + c₁ s + c₀` by μ; a
+//! first-order velocity lag `m s + c` has its time constant × μ. The DC velocity gain stays.
+//!
+//! The mode is read off the ARX's poles besides the integrator (the pole nearest z = 1): the
+//! slowest complex pair if there is one (a resonance is the air spring), otherwise the two slowest
+//! positive real poles, or the only one. Negative real poles (ringing at Nyquist) are no mechanical
+//! mode and are left alone.
+
+use nalgebra::Complex;
+
+use super::Arx;
+use crate::control::poly;
+
+type C = Complex<f64>;
+
+/// The mode of an ARX: its poles in z and their indices among the roots of `A`.
+struct Mode {
+    roots: Vec<C>,
+    chosen: Vec<usize>,
+}
+
+fn continuous(z: C, ts: f64) -> C {
+    z.ln() / ts
+}
+
+fn find(arx: &Arx, ts: f64) -> Option<Mode> {
+    let roots = poly::roots(&arx.a_poly())?;
+    if roots.len() < 2 {
+        return None;
+    }
+    let one = C::new(1.0, 0.0);
+    let integrator = (0..roots.len()).min_by(|&i, &j| (roots[i] - one).norm().total_cmp(&(roots[j] - one).norm()))?;
+    let speed = |i: usize| continuous(roots[i], ts).norm();
+    let mut usable: Vec<usize> = (0..roots.len()).filter(|&i| i != integrator && roots[i].re > 0.0).collect();
+    usable.sort_by(|&i, &j| speed(i).total_cmp(&speed(j)));
+    let imag_tol = 1e-9;
+    let chosen = if let Some(&i) = usable.iter().find(|&&i| roots[i].im > imag_tol) {
+        // Its conjugate: the other root nearest conj(z).
+        let partner = (0..roots.len())
+            .filter(|&j| j != i)
+            .min_by(|&a, &b| (roots[a] - roots[i].conj()).norm().total_cmp(&(roots[b] - roots[i].conj()).norm()))?;
+        vec![i, partner]
+    } else {
+        usable.into_iter().filter(|&i| roots[i].im.abs() <= imag_tol).take(2).collect()
+    };
+    if chosen.is_empty() {
+        return None;
+    }
+    Some(Mode { roots, chosen })
+}
+
+/// The mode's natural frequency in rad/s: `√c₀` for a pole pair, `1/τ` for a single real pole.
+/// `None` when the ARX has no mode besides the integrator.
+pub fn mode_frequency(arx: &Arx, ts: f64) -> Option<f64> {
+    let m = find(arx, ts)?;
+    let s: Vec<C> = m.chosen.iter().map(|&i| continuous(m.roots[i], ts)).collect();
+    Some(match s.as_slice() {
+        [s1, s2] => (s1 * s2).re.abs().sqrt(),
+        [s1] => s1.re.abs(),
+        _ => unreachable!("a mode has one or two poles"),
+    })
+}
+
+/// The ARX with its moving mass × `mu` (> 0): the mode's continuous coefficients divided by `mu`,
+/// B re-scaled so that the DC velocity gain `B(1) / Π(1 − zᵢ)` over the mode's poles is kept.
+/// `None` when the ARX has no mode besides the integrator (then a mass change does not show in it).
+pub fn heavier(arx: &Arx, mu: f64, ts: f64) -> Option<Arx> {
+    let m = find(arx, ts)?;
+    if mu == 1.0 {
+        return Some(arx.clone());
+    }
+    let s: Vec<C> = m.chosen.iter().map(|&i| continuous(m.roots[i], ts)).collect();
+    let moved_s: Vec<C> = match s.as_slice() {
+        [s1, s2] => {
+            let c1 = -(s1 + s2).re / mu;
+            let c0 = (s1 * s2).re / mu;
+            let d = C::new(c1 * c1 - 4.0 * c0, 0.0).sqrt();
+            vec![(-c1 + d) / 2.0, (-c1 - d) / 2.0]
+        }
+        [s1] => vec![C::new(s1.re / mu, 0.0)],
+        _ => unreachable!("a mode has one or two poles"),
+    };
+    let moved: Vec<C> = moved_s.iter().map(|s| (s * ts).exp()).collect();
+    let dc = |z: &mut dyn Iterator<Item = C>| z.fold(C::new(1.0, 0.0), |acc, z| acc * (C::new(1.0, 0.0) - z)).re;
+    let before = dc(&mut m.chosen.iter().map(|&i| m.roots[i]));
+    if before.abs() < 1e-12 {
+        return None;
+    }
+    let after = dc(&mut moved.iter().copied());
+    let mut roots = m.roots.clone();
+    for (&i, &z) in m.chosen.iter().zip(&moved) {
+        roots[i] = z;
+    }
+    let a = poly::from_roots(&roots)[1..].to_vec();
+    let b = arx.b.iter().map(|b| b * after / before).collect();
+    Some(Arx { a, b, nk: arx.nk })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    const TS: f64 = 0.01;
+
+    /// Integrator × the exact zero-order-hold discretisation of `1 / (s² + 2ζω s + ω²)`'s poles.
+    fn resonant(w: f64, zeta: f64) -> Arx {
+        let s = C::new(-zeta * w, w * (1.0 - zeta * zeta).sqrt());
+        let z = (s * TS).exp();
+        let a = poly::from_roots(&[C::new(1.0, 0.0), z, z.conj()]);
+        Arx::new(a[1..].to_vec(), vec![1e-4, 2e-4], 1).unwrap()
+    }
+
+    #[test]
+    fn a_heavier_mass_lowers_the_air_spring_frequency_by_the_square_root() {
+        let arx = resonant(60.0, 0.3);
+        assert_relative_eq!(mode_frequency(&arx, TS).unwrap(), 60.0, max_relative = 1e-9);
+        let h = heavier(&arx, 4.0, TS).unwrap();
+        // k/m falls by 4: ω halves; c/m falls by 4: ζ = c/(2√(km)) halves too.
+        assert_relative_eq!(mode_frequency(&h, TS).unwrap(), 30.0, max_relative = 1e-9);
+        let dc = |a: &Arx| {
+            let r = poly::roots(&a.a_poly()).unwrap();
+            let rest: C = r.iter().filter(|z| (*z - C::new(1.0, 0.0)).norm() > 1e-6).fold(C::new(1.0, 0.0), |p, z| p * (1.0 - z));
+            a.b.iter().sum::<f64>() / rest.re
+        };
+        assert_relative_eq!(dc(&h), dc(&arx), max_relative = 1e-9);
+        // The integrator stays.
+        let r = poly::roots(&h.a_poly()).unwrap();
+        assert!(r.iter().any(|z| (z - C::new(1.0, 0.0)).norm() < 1e-9), "{r:?}");
+    }
+
+    #[test]
+    fn a_first_order_velocity_lag_gets_a_longer_time_constant() {
+        let p: f64 = (-TS / 0.05).exp();
+        let arx = Arx::new(vec![-(1.0 + p), p], vec![1e-3], 1).unwrap();
+        assert_relative_eq!(mode_frequency(&arx, TS).unwrap(), 1.0 / 0.05, max_relative = 1e-9);
+        let h = heavier(&arx, 2.0, TS).unwrap();
+        let p2: f64 = (-TS / 0.1).exp();
+        assert_relative_eq!(h.a[0], -(1.0 + p2), max_relative = 1e-9);
+        assert_relative_eq!(h.a[1], p2, max_relative = 1e-9);
+        // DC velocity gain b / (1 − p) kept.
+        assert_relative_eq!(h.b[0] / (1.0 - p2), 1e-3 / (1.0 - p), max_relative = 1e-9);
+    }
+
+    #[test]
+    fn no_mode_besides_the_integrator_means_no_mass_change() {
+        let arx = Arx::new(vec![-1.0], vec![1e-3], 1).unwrap();
+        assert!(heavier(&arx, 2.0, TS).is_none() && mode_frequency(&arx, TS).is_none());
+        assert_eq!(heavier(&resonant(50.0, 0.5), 1.0, TS).unwrap(), resonant(50.0, 0.5));
+    }
+}
