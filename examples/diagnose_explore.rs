@@ -54,6 +54,9 @@ struct Args {
     /// Also print the rejected candidates and why.
     #[arg(long)]
     rejected: bool,
+    /// Also print the diagnosis' plain-language summary (what `epa diagnose` prints).
+    #[arg(long)]
+    summary: bool,
 }
 
 fn rig(kind: RigKind) -> RigConfig {
@@ -68,7 +71,7 @@ fn params(p: &[Parameter]) -> String {
     p.iter().map(|q| format!("{} = {:.4} {}", q.name, q.value, q.unit)).collect::<Vec<_>>().join(", ")
 }
 
-fn report(case: &str, seed: u64, d: &Diagnosis, rejected: bool) -> String {
+fn report(case: &str, seed: u64, d: &Diagnosis, a: &Args) -> String {
     // [1] is the standard k-step predictor at the long horizon, on held-out data.
     let given = &d.fit_given[1];
     let mut s = format!(
@@ -90,10 +93,13 @@ fn report(case: &str, seed: u64, d: &Diagnosis, rejected: bool) -> String {
             f.fit_after[1].nrmse_fit_pct
         );
     }
-    if rejected {
+    if a.rejected {
         for r in &d.rejected {
             s += &format!("  rejected {} ({}): {}\n", r.effect, params(&r.parameters), r.reason);
         }
+    }
+    if a.summary {
+        s += &format!("  summary: {}\n", d.summary.replace('\n', "\n  "));
     }
     s
 }
@@ -128,7 +134,7 @@ fn main() {
             let c = pipe::record_with(&cfg, effects, *seed, &pipeline);
             let opts = Options { seed: *seed, long_horizon_s: a.horizon, ..Options::default() };
             match diagnose(&c.model, &c.steps, &opts, &|_| {}) {
-                Ok(o) => report(case, *seed, &o.diagnosis, a.rejected),
+                Ok(o) => report(case, *seed, &o.diagnosis, &a),
                 Err(e) => format!("{case} · seed {seed}: diagnosis failed: {e}\n"),
             }
         })

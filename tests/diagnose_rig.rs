@@ -9,7 +9,7 @@
 //! effect is named on at least 3 seeds (the rest stay silent). One test
 //! has two effects at once (dead time + direction asymmetry). Valve saturation is proven with the
 //! richer model (`pipe::Pipeline::rich`, fifth-order ARX and a step-test warm-up), whose clean
-//! rig and dead-time proof are checked as well.
+//! rig and dead-time proof are checked as well, and so is a load change (a heavier moving mass).
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
@@ -169,6 +169,37 @@ fn rich_model_valve_saturation_is_named_and_measured() {
 fn rich_model_dead_time_is_named_and_measured() {
     let cfg = pipe::rig_config();
     named_or_silent_with(&cfg, &pipe::Pipeline::rich(&cfg), &SEEDS_5, "dead_time=0.03", "dead_time", "delay_s", 0.025..=0.035, 4);
+}
+
+/// A heavier load from 18 s into the step test on: +20 kg on the 9.2 kg moving mass (piston 1 kg +
+/// load 8.2 kg), so the truth is at_s = 18 s and mass × (9.2 + 20)/9.2 = 3.17 — a change within the
+/// paper's 3.1–23.5 kg loads. The rig's effect counts from the warm-up's start (9 s earlier). With the
+/// richer model it is named on 8 of 8 seeds at 17.3–20.0 s and × 2.96–3.47; the change only shows
+/// when the piston moves, so `at_s` is asserted within 1.5 step holds (±3.2 s), the mass factor ±0.35.
+/// +10 kg is fitted at the right time and size (17.4–20.8 s, × 2.22–2.41 on seeds 1–4) but stays
+/// below the acceptance thresholds; +15 kg is named on 1 of 4 (README, the richer model).
+#[test]
+fn rich_model_load_change_is_named_located_and_measured() {
+    let cfg = pipe::rig_config();
+    let truth_mu = (9.2 + 20.0) / 9.2;
+    let mut named = 0;
+    for (seed, d) in diagnose_each_seed_with(&cfg, &pipe::Pipeline::rich(&cfg), &SEEDS_5, Some("load_change=27:20")) {
+        let Some(top) = d.findings.first() else {
+            eprintln!("load_change seed {seed}: no finding");
+            continue;
+        };
+        let value = |name: &str| top.parameters.iter().find(|p| p.name == name).map_or(f64::NAN, |p| p.value);
+        let (at, mu) = (value("at_s"), value("mass_factor"));
+        let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
+        eprintln!("load_change seed {seed}: top {} at {at:.2} s, mass × {mu:.2}; 0.5 s RMS {before:.4} → {after:.4} m", top.effect);
+        let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
+        assert!(names.iter().all(|n| *n == "load_change"), "seed {seed}: findings {names:?}, expected only load_change");
+        assert!((at - 18.0).abs() <= 3.2, "seed {seed}: at_s = {at}, truth 18 s ± 3.2 s");
+        assert!((mu - truth_mu).abs() <= 0.35, "seed {seed}: mass_factor = {mu}, truth {truth_mu:.2} ± 0.35");
+        assert!(after < before, "seed {seed}: held-out fit did not improve ({before} → {after})");
+        named += 1;
+    }
+    assert!(named >= 4, "load_change: named on {named} of 5 seeds, expected at least 4");
 }
 
 #[test]
