@@ -75,17 +75,10 @@ fn spring_not_softer(base: &Hammerstein, ts: f64, wn_rad_s: f64) -> Option<Strin
     })
 }
 
-/// Natural frequency (rad/s) of the model's own second-order mode: the geometric mean of the two
-/// slowest continuous-time poles besides the integrator (|s| < 1 rad/s). `None` when the ARX has
-/// fewer than two such poles (a first-order velocity lag has no spring to soften).
+/// Natural frequency (rad/s) of the model's own air-spring mode, the one a heavier load slows
+/// ([`crate::model::mode`]); `None` for a first-order velocity lag (no spring to soften).
 fn own_mode_rad_s(base: &Hammerstein, ts: f64) -> Option<f64> {
-    let z = crate::control::poly::roots(&base.arx.a_poly())?;
-    let mut w: Vec<f64> = z.iter().filter(|z| z.norm() > 0.0).map(|z| (z.ln() / ts).norm()).collect();
-    w.sort_by(f64::total_cmp);
-    if w.first().is_some_and(|&v| v < 1.0) {
-        w.remove(0);
-    }
-    (w.len() >= 2).then(|| (w[0] * w[1]).sqrt())
+    crate::model::mode::spring_frequency(&base.arx, ts)
 }
 
 #[cfg(test)]

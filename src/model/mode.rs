@@ -65,6 +65,12 @@ pub fn mode_frequency(arx: &Arx, ts: f64) -> Option<f64> {
     })
 }
 
+/// The air spring's natural frequency in rad/s: [`mode_frequency`] when the mode is a pole pair;
+/// `None` for a first-order velocity lag (no spring) or no mode at all.
+pub fn spring_frequency(arx: &Arx, ts: f64) -> Option<f64> {
+    find(arx, ts).filter(|m| m.chosen.len() == 2).and_then(|_| mode_frequency(arx, ts))
+}
+
 /// The ARX with its moving mass × `mu` (> 0): the mode's continuous coefficients divided by `mu`,
 /// B re-scaled so that the DC velocity gain `B(1) / Π(1 − zᵢ)` over the mode's poles is kept.
 /// `None` when the ARX has no mode besides the integrator (then a mass change does not show in it).
