@@ -8,7 +8,8 @@
 //! Then where the clean floor sits: its share by time since the last reference step, and what a
 //! dead zone with curved slopes (fitted the same way) would take off it.
 //!
-//! `cargo run --release --example concealment -- [SEED]`
+//! `cargo run --release --example concealment -- [SEED] [proofs|rich] [STEP_MIN_MM,STEP_MAX_MM]`
+//! (the pipeline of `tests/diagnose_support/rig.rs`, and the step test's step sizes).
 #[path = "../tests/diagnose_support/rig.rs"]
 #[allow(dead_code)]
 mod pipe;
@@ -166,8 +167,20 @@ fn candidates(name: &str, duration: f64) -> Vec<Effect> {
 }
 
 fn main() {
-    let seed: u64 = std::env::args().nth(1).map_or(1, |s| s.parse().expect("SEED: an integer"));
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let seed: u64 = args.first().map_or(1, |s| s.parse().expect("SEED: an integer"));
     let cfg = pipe::rig_config();
+    let mut pipeline = match args.get(1).map(String::as_str) {
+        None | Some("proofs") => pipe::Pipeline::proofs(&cfg),
+        Some("rich") => pipe::Pipeline::rich(&cfg),
+        Some(other) => panic!("pipeline: `proofs` or `rich`, not `{other}`"),
+    };
+    if let Some(sizes) = args.get(2) {
+        let v: Vec<f64> = sizes.split(',').map(|x| x.parse::<f64>().expect("step sizes: MIN,MAX in mm") * 1e-3).collect();
+        assert!(v.len() == 2 && 0.0 < v[0] && v[0] < v[1], "step sizes: MIN,MAX in mm with 0 < MIN < MAX");
+        pipeline.step_range_m = (v[0], v[1]);
+    }
+    let record = |effects: &Effects| pipe::record_with(&cfg, effects, seed, &pipeline);
     let cases = [
         ("dead_time", "dead_time=0.03"),
         ("coulomb_friction", "coulomb_friction=40"),
@@ -176,12 +189,19 @@ fn main() {
         ("supply_pressure_drift", "supply_pressure_drift=-5000"),
         ("valve_saturation", "valve_saturation=3"),
     ];
-    let clean = pipe::record(&cfg, &Effects::none(), seed);
+    let clean = record(&Effects::none());
     let ts = clean.model.ts;
     let base = clean.model.hammerstein();
     let (clean_refit, clean_rms) = refit(&base, ts, &clean.steps);
     let given_clean = rms_mm(&AugmentedModel { base: base.clone(), ts, effects: vec![] }, &clean.steps);
-    println!("seed {seed}, seals-only rig, 0.5 s-ahead RMS (mm) on the proofs' step test");
+    println!(
+        "seed {seed}, seals-only rig, ARX na = {} nb = {}, {} s warm-up, steps of {:.0}–{:.0} mm; 0.5 s-ahead RMS (mm)",
+        pipeline.ident.na,
+        pipeline.ident.nb,
+        pipeline.warmup_s,
+        1e3 * pipeline.step_range_m.0,
+        1e3 * pipeline.step_range_m.1
+    );
     println!("clean: model as identified {given_clean:.2}, dead zone + gain re-fitted {clean_rms:.2}");
     let edges = [0.1, 0.8];
     let (sh, ahead) = shares_since_step(&clean_refit, ts, &clean.steps, &edges);
@@ -199,7 +219,7 @@ fn main() {
     for (name, spec) in cases {
         let mut effects = Effects::none();
         effects.parse_assignment(spec).expect("effect");
-        let case = pipe::record(&cfg, &effects, seed);
+        let case = record(&effects);
         let given = rms_mm(&AugmentedModel { base: case.model.hammerstein(), ts, effects: vec![] }, &case.steps);
         let (refitted, r) = refit(&case.model.hammerstein(), ts, &case.steps);
         let duration = case.steps.y.len() as f64 * ts;

@@ -51,6 +51,9 @@ struct Args {
     /// at a time (`load_change=T:…`, drifts) count from the warm-up's start.
     #[arg(long, default_value_t = 0.0)]
     warmup: f64,
+    /// Step sizes of the step test, mm (the proofs use 30,120).
+    #[arg(long, value_delimiter = ',', default_value = "30,120")]
+    steps_mm: Vec<f64>,
     /// Also print the rejected candidates and why.
     #[arg(long)]
     rejected: bool,
@@ -111,6 +114,11 @@ fn main() {
     pipeline.ident = IdentConfig { na: a.na, nb: a.nb, ..pipeline.ident };
     pipeline.step_controller.poles = PoleSpec { wn: a.wn, ..pipeline.step_controller.poles };
     pipeline.warmup_s = a.warmup;
+    if a.steps_mm.len() != 2 || !(0.0 < a.steps_mm[0] && a.steps_mm[0] < a.steps_mm[1]) {
+        eprintln!("--steps-mm: expected MIN,MAX with 0 < MIN < MAX (got {:?})", a.steps_mm);
+        std::process::exit(2);
+    }
+    pipeline.step_range_m = (1e-3 * a.steps_mm[0], 1e-3 * a.steps_mm[1]);
     let mut jobs = vec![];
     for case in a.effects.split(';').map(str::trim) {
         let mut effects = Effects::none();

@@ -124,3 +124,29 @@ fn two_effects_at_once_are_both_found() {
     eprintln!("{}", d.summary);
 }
 
+
+/// A model whose mode is off for the whole recording (the plant's mass × 1.5 from the start) is
+/// no load change: before any fitted change time the recording either agrees with the heavier mass
+/// as well or holds too little motion to tell, so the load-change candidate must not be named
+/// (`diagnose::plausible`). Today the diagnosis names an extra second-order lag instead (76 rad/s,
+/// ζ = 1), which is what a slower velocity mode throughout looks like.
+#[test]
+fn a_mode_off_throughout_is_not_named_a_load_change() {
+    let found: Vec<(u64, Vec<String>, Vec<String>)> = (1..=3u64)
+        .into_par_iter()
+        .map(|seed| {
+            let d = run(vec![Effect::LoadChange { at_s: 0.0, mass_factor: 1.5 }], seed).diagnosis;
+            let reasons = d.rejected.iter().filter(|r| r.effect == "load_change").map(|r| r.reason.clone()).collect();
+            (seed, d.findings.iter().map(|f| format!("{} {:?}", f.effect, f.parameters.iter().map(|p| p.value).collect::<Vec<_>>())).collect(), reasons)
+        })
+        .collect();
+    for (seed, names, reasons) in &found {
+        eprintln!("seed {seed}: findings {names:?}; load_change rejected because {reasons:?}");
+        assert!(!names.iter().any(|n| n.starts_with("load_change")), "seed {seed}: named a load change in {names:?}");
+    }
+    // The rule, not the thresholds, is what stops it on at least one seed.
+    assert!(
+        found.iter().any(|(_, _, r)| r.iter().any(|x| x.contains("off throughout"))),
+        "the plausibility rule never fired: {found:?}"
+    );
+}

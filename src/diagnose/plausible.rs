@@ -20,9 +20,22 @@ pub fn implausible(p: &Problem, joint: &Stage, e: &Effect) -> Option<String> {
 /// A load change is a change: the recording before it must fit the mass the model had better than
 /// the fitted one. When the new mass fits the part before the change as well, the model's mode is
 /// off throughout (what a re-identification fixes), and the fitted time only marks where the
-/// search stopped looking.
+/// search stopped looking. Judged only when enough of the recording's motion lies before the
+/// change: at rest a k-step prediction tells no mass from another (and carries the initial noise
+/// longer in a slower mode).
 fn not_a_change(p: &Problem, joint: &Stage, at_s: f64, mass_factor: f64) -> Option<String> {
     let at = ((at_s / p.ts).round() as usize).min(p.y.len());
+    let moving = |t: usize| t >= 2 && t + 2 < p.y.len() && (p.y[t + 2] - p.y[t - 2]).abs() > 4.0 * p.ts * p.ctx.v_rest;
+    let before_moving = (0..at).filter(|&t| moving(t)).count() as f64;
+    let all_moving = (0..p.y.len()).filter(|&t| moving(t)).count() as f64;
+    let share = before_moving / all_moving.max(1.0);
+    if share < MIN_MOTION_BEFORE_CHANGE {
+        return Some(format!(
+            "only {:.0} % of the recording's motion lies before the fitted change at {at_s:.1} s: too little to tell a \
+             changed load from a mode that is off throughout",
+            100.0 * share
+        ));
+    }
     let before: Vec<usize> = (0..at).collect();
     let from_start: Vec<Effect> = joint
         .effects
@@ -36,13 +49,15 @@ fn not_a_change(p: &Problem, joint: &Stage, at_s: f64, mass_factor: f64) -> Opti
     let heavier_throughout = p.sse(&p.stage_model(&Stage { effects: from_start, ..joint.clone() }), &before);
     (heavier_throughout <= as_fitted).then(|| {
         format!(
-            "the {:.1} s before the fitted change fit the mass × {mass_factor:.2} as well as the model's own \
+            "the {at_s:.1} s before the fitted change fit the mass × {mass_factor:.2} as well as the model's own \
              (residual energy {:.0} % of it): the model's mode is off throughout, no load changed",
-            at_s,
             100.0 * heavier_throughout / as_fitted.max(1e-300)
         )
     })
 }
+
+/// The share of the recording's moving samples a load change needs before it.
+const MIN_MOTION_BEFORE_CHANGE: f64 = 0.1;
 
 /// An end stop must have the piston resting against it while the command pushes into it
 /// (otherwise it only clips predictions at the data's extremes).

@@ -32,6 +32,14 @@ pub const STEPS_S: f64 = 36.0;
 /// Random steps of 30–120 mm, both directions, from 0.25 m, turned back towards the middle
 /// beyond [0.16, 0.34] m (levels stay inside (0.04, 0.46) m of the 0.5 m stroke); each held `hold` s.
 pub fn steps(seed: u64, ts: f64, duration: f64, hold: f64) -> Vec<f64> {
+    steps_sized(seed, ts, duration, hold, STEP_RANGE_M)
+}
+
+/// The proofs' step sizes, m.
+pub const STEP_RANGE_M: (f64, f64) = (0.03, 0.12);
+
+/// [`steps`] with step sizes drawn from `range` (m).
+pub fn steps_sized(seed: u64, ts: f64, duration: f64, hold: f64, range: (f64, f64)) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(7919) ^ 0xabc);
     let n = (duration / ts).round() as usize;
     let per = (hold / ts).round() as usize;
@@ -39,7 +47,7 @@ pub fn steps(seed: u64, ts: f64, duration: f64, hold: f64) -> Vec<f64> {
     let mut r = Vec::with_capacity(n);
     for k in 0..n {
         if k % per == 0 && k > 0 {
-            let mag = rng.gen_range(0.03..0.12);
+            let mag = rng.gen_range(range.0..range.1);
             let up = if level > 0.34 { false } else if level < 0.16 { true } else { rng.gen_bool(0.5) };
             level += if up { mag } else { -mag };
         }
@@ -75,12 +83,14 @@ pub struct Pipeline {
     pub ident: IdentConfig,
     pub step_controller: ControllerSpec,
     pub warmup_s: f64,
+    /// Step sizes of the step test, m.
+    pub step_range_m: (f64, f64),
 }
 
 impl Pipeline {
     /// The proofs' pipeline on `cfg`: [`ident_config`], [`step_controller`], no warm-up.
     pub fn proofs(cfg: &RigConfig) -> Self {
-        Pipeline { ident: ident_config(), step_controller: step_controller(cfg), warmup_s: 0.0 }
+        Pipeline { ident: ident_config(), step_controller: step_controller(cfg), warmup_s: 0.0, step_range_m: STEP_RANGE_M }
     }
 
     /// The richer model of the valve-saturation proof: fifth-order ARX with five B taps, and
@@ -131,7 +141,7 @@ pub fn record_with(cfg: &RigConfig, effects: &Effects, seed: u64, pipeline: &Pip
     let id = identify(&ident_rec, &pipeline.ident).expect("identification");
     let model = id.model_file("virtual rig");
     let mut ctrl = Controller::new(&model.hammerstein(), &pipeline.step_controller, model.ts).expect("controller");
-    let r = steps(seed, cfg.ts, STEPS_S + pipeline.warmup_s, 2.0);
+    let r = steps_sized(seed, cfg.ts, STEPS_S + pipeline.warmup_s, 2.0, pipeline.step_range_m);
     let mut rig = Rig::new(cfg, effects, seed + 1000).expect("rig");
     rig.set_position(r[0]).unwrap();
     let mut steps = closed_loop(&mut rig, &mut ctrl, &r);
