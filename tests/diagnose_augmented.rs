@@ -255,19 +255,32 @@ fn coulomb_friction_needs_breakaway_then_runs_with_the_kinetic_offset() {
 }
 
 #[test]
-fn breakaway_charge_delays_the_start_by_charge_over_flow() {
+fn breakaway_charge_is_play_on_the_integrated_flow() {
     let k = 0.05;
-    // Charge 0.05 V·s; at u = 1.5 V beyond a 0.5 V band the flow is 1 V: 5 samples stuck.
-    let f = Effect::CoulombFriction { kinetic_v: 0.2, breakaway_v: 0.5, breakaway_charge_v_s: 0.05, stick_velocity_m_s: 0.002 };
+    // Charge 0.05 V·s, no command offsets, identity dead zone: the held state starts at 0, so the
+    // first move spends 0.05 V·s of flow before the piston moves; at 1 V that is 5 samples, and
+    // the flow from the 6th sample on moves it.
+    let f = Effect::CoulombFriction { kinetic_v: 0.0, breakaway_v: 0.0, breakaway_charge_v_s: 0.05, stick_velocity_m_s: 0.002 };
     let a = aug(integrator(k), vec![f]);
-    let y = a.simulate(&vec![1.5; 100], 0.0);
-    // Charge after the step at sample j: (j+1)·0.01 V·s; it reaches 0.05 at j = 4, so u acts from
-    // sample 4 on and y moves at sample 5.
-    assert!(y[..5].iter().all(|&v| v == 0.0), "{:?}", &y[..6]);
-    assert_relative_eq!(y[5], k * TS * 1.0, max_relative = 1e-12);
-    // A half-size flow takes twice as long.
     let y = a.simulate(&vec![1.0; 100], 0.0);
-    assert!(y[..10].iter().all(|&v| v == 0.0) && y[10] > 0.0, "{:?}", &y[..12]);
+    assert!(y[..6].iter().all(|&v| v == 0.0), "{:?}", &y[..7]);
+    assert_relative_eq!(y[6], k * TS, max_relative = 1e-9);
+    // Half the flow, twice the samples.
+    let y = a.simulate(&vec![0.5; 100], 0.0);
+    assert!(y[..11].iter().all(|&v| v == 0.0) && y[11] > 0.0, "{:?}", &y[..12]);
+    // After moving up, a pause and a second move up starts at once; a move down first swings the
+    // held state across the whole play, 2 × 0.05 V·s (10 samples at −1 V).
+    let mut u = vec![1.0; 30];
+    u.extend(vec![0.0; 20]);
+    let mut up = u.clone();
+    up.extend(vec![1.0; 30]);
+    let y = a.simulate(&up, 0.0);
+    assert_relative_eq!(y[51] - y[50], k * TS, max_relative = 1e-9);
+    let mut down = u;
+    down.extend(vec![-1.0; 30]);
+    let y = a.simulate(&down, 0.0);
+    assert!(y[50..61].windows(2).all(|w| w[1] == w[0]), "{:?}", &y[49..63]);
+    assert_relative_eq!(y[61] - y[60], -k * TS, max_relative = 1e-9);
 }
 
 #[test]

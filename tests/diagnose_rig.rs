@@ -202,6 +202,52 @@ fn rich_model_load_change_is_named_located_and_measured() {
     assert!(named >= 4, "load_change: named on {named} of 5 seeds, expected at least 4");
 }
 
+/// The air spring's stiffness at mid-stroke with both chambers at the mean of supply and
+/// atmosphere, N/m: κ·p·(A_a²/V_a + A_b²/V_b). The physics reference for a friction charge.
+fn air_spring_n_per_m(cfg: &RigConfig) -> f64 {
+    let a_a = std::f64::consts::PI * 0.25 * cfg.bore_m * cfg.bore_m;
+    let a_b = a_a - std::f64::consts::PI * 0.25 * cfg.rod_m * cfg.rod_m;
+    let half = 0.5 * cfg.stroke_m;
+    let (v_a, v_b) = (cfg.dead_volume_a_m3 + a_a * half, cfg.dead_volume_b_m3 + a_b * half);
+    let p = 0.5 * (cfg.supply_pa + cfg.atmosphere_pa);
+    cfg.alpha * p * (a_a * a_a / v_a + a_b * a_b / v_b)
+}
+
+/// +40 N of Coulomb friction (and 1.3 × that of stiction) on the rig's 20 N. The pressure that
+/// holds it must be swung at every reversal, so it is named as the charge on the integrated flow;
+/// its travel equivalent (charge × the model's velocity gain) is compared with the physics: a
+/// force change ΔF moves the held air spring by ΔF / k (k from the rig's geometry and mean
+/// pressure, `air_spring_n_per_m`: 11 mm for 40 N), ±35 % for the chamber pressures and the
+/// position in the stroke it does not know. With the richer model it is named on 4 of seeds 1–5;
+/// a clean rig fits a charge of a quarter of it and is rejected. The third-order model does not
+/// find it (README).
+#[test]
+fn rich_model_coulomb_friction_is_named_and_measured() {
+    let cfg = pipe::rig_config();
+    let truth = 40.0 / air_spring_n_per_m(&cfg);
+    let mut named = 0;
+    for (seed, d) in diagnose_each_seed_with(&cfg, &pipe::Pipeline::rich(&cfg), &SEEDS_5, Some("coulomb_friction=40")) {
+        let Some(top) = d.findings.first() else {
+            eprintln!("coulomb_friction seed {seed}: no finding");
+            continue;
+        };
+        let travel = top.derived.iter().find(|p| p.name == "charge_travel_equivalent_m").map_or(f64::NAN, |p| p.value);
+        let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
+        eprintln!(
+            "coulomb_friction seed {seed}: top {} travel {:.2} mm (physics {:.2} mm); 0.5 s RMS {before:.4} → {after:.4} m",
+            top.effect,
+            1e3 * travel,
+            1e3 * truth
+        );
+        let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
+        assert!(names.iter().all(|n| *n == "coulomb_friction"), "seed {seed}: findings {names:?}, expected only coulomb_friction");
+        assert!((travel / truth - 1.0).abs() <= 0.35, "seed {seed}: travel {travel} m, physics {truth} m ± 35 %");
+        assert!(after < before, "seed {seed}: held-out fit did not improve ({before} → {after})");
+        named += 1;
+    }
+    assert!(named >= 4, "coulomb_friction: named on {named} of 5 seeds, expected at least 4");
+}
+
 #[test]
 fn rig_dead_time_and_direction_asymmetry_together_are_both_named() {
     // 30 ms of delay and a 30 % weaker extension side (conductance 0.7: asymmetry

@@ -87,17 +87,15 @@ pub fn library(ctx: &Context) -> Vec<Candidate> {
         },
         Candidate {
             name: "coulomb_friction",
-            // Fitted as kinetic offset + breakaway excess, so breakaway >= kinetic by construction.
-            params: vec![
-                p("kinetic_v", "V", 0.0, 0.3 * umax),
-                p("breakaway_excess_v", "V", 0.0, 0.3 * umax),
-                p("breakaway_charge_v_s", "V·s", 0.0, 0.1 * umax),
-            ],
-            neutral: vec![0.0, 0.0, 0.0],
+            // In a flow-controlled pneumatic cylinder friction acts through the pressure that holds
+            // it: the charge (play on the integrated flow) is the physics, a command offset is not;
+            // one parameter instead of three also keeps the penalty low.
+            params: vec![p("breakaway_charge_v_s", "V·s", 0.0, 0.1 * umax)],
+            neutral: vec![0.0],
             build: |x, c| Effect::CoulombFriction {
-                kinetic_v: x[0],
-                breakaway_v: x[0] + x[1],
-                breakaway_charge_v_s: x[2],
+                kinetic_v: 0.0,
+                breakaway_v: 0.0,
+                breakaway_charge_v_s: x[0],
                 stick_velocity_m_s: c.v_rest,
             },
         },

@@ -104,14 +104,13 @@ pub fn explain(i: &Inputs) -> Explained {
             )
         }
         Effect::CoulombFriction { kinetic_v, breakaway_v, breakaway_charge_v_s, stick_velocity_m_s } => {
-            derived.push(param("kinetic_velocity_equivalent_m_s", kinetic_v * kv, "m/s"));
-            derived.push(param("breakaway_velocity_equivalent_m_s", breakaway_v * kv, "m/s"));
             derived.push(param("model_velocity_gain_m_s_per_v", kv, "m/s/V"));
-            // Start delay at a full-scale command (the breakaway charge over the dead-zone output).
+            // The charge as travel: what the flow spent on re-pressurising would have moved the
+            // piston. Times the air spring's stiffness (N/m, not in the model) it is the force.
+            let travel = breakaway_charge_v_s * kv;
+            derived.push(param("charge_travel_equivalent_m", travel, "m"));
             let u_full = p.base.deadzone.apply(p.ctx.u_absmax.max(breakaway_v + 0.1) - breakaway_v).abs().max(1e-9);
-            derived.push(param("start_delay_at_largest_command_s", breakaway_charge_v_s / u_full, "s"));
-            numbers.insert("kinetic_v".into(), json!(kinetic_v));
-            numbers.insert("breakaway_v".into(), json!(breakaway_v));
+            derived.push(param("reversal_delay_at_largest_command_s", 2.0 * breakaway_charge_v_s / u_full, "s"));
             numbers.insert("breakaway_charge_v_s".into(), json!(breakaway_charge_v_s));
             for name in ["after_start", "after_reversal", "rest"] {
                 if let Some(s) = stats.iter().find(|s| s.name == name) {
@@ -119,22 +118,31 @@ pub fn explain(i: &Inputs) -> Explained {
                     numbers.insert(format!("sample_share_{name}"), json!(s.sample_share));
                 }
             }
+            if kinetic_v > 0.0 || breakaway_v > 0.0 {
+                numbers.insert("kinetic_v".into(), json!(kinetic_v));
+                numbers.insert("breakaway_v".into(), json!(breakaway_v));
+                text.push(format!(
+                    "As valve-command offsets: {kinetic_v:.2} V against the motion while moving (model velocity above \
+                     {:.1} mm/s), {breakaway_v:.2} V to break away from rest.",
+                    stick_velocity_m_s * 1e3
+                ));
+            }
             text.push(format!(
-                "Friction as an equivalent valve command: {kinetic_v:.2} V against the motion while moving, {breakaway_v:.2} V \
-                 needed to break away from rest, and a breakaway pressure worth {breakaway_charge_v_s:.3} V·s of flow \
-                 (a start delay of {:.0} ms at the largest command); rest = model velocity below {:.1} mm/s. At the model's \
-                 gain of {:.1} mm/s per V the offsets are {:.1} mm/s and {:.1} mm/s of velocity.",
-                1e3 * breakaway_charge_v_s / u_full,
-                stick_velocity_m_s * 1e3,
+                "The friction is held by a pressure difference across the piston: before the piston moves the other way, \
+                 the valve must swing it, which takes {:.3} V·s of flow (the travel {:.1} mm at the model's gain of {:.0} \
+                 mm/s per V; a delay of {:.0} ms at the largest command). Moves in the same direction as the last one \
+                 start at once.",
+                2.0 * breakaway_charge_v_s,
+                2e3 * travel,
                 kv * 1e3,
-                kinetic_v * kv * 1e3,
-                breakaway_v * kv * 1e3
+                2e3 * breakaway_charge_v_s / u_full
             ));
             format!(
-                "The model misses Coulomb friction with stiction, equivalent to about {kinetic_v:.2} V of valve command \
-                 against the motion, {breakaway_v:.2} V to break away and a {:.0} ms start delay at full command (units: V \
-                 and V·s of valve command; the model has no force scale).",
-                1e3 * breakaway_charge_v_s / u_full
+                "The model misses Coulomb friction: reversing the pressure difference that holds it takes {:.3} V·s of valve \
+                 flow, the travel of {:.1} mm (times the air spring's stiffness, the friction force; the model has no \
+                 force scale).",
+                2.0 * breakaway_charge_v_s,
+                2e3 * travel
             )
         }
         Effect::Backlash { play_m } => {

@@ -26,12 +26,14 @@ use super::{Hammerstein, ModelError, ModelFile, Plant};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "effect", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Effect {
-    /// Coulomb friction with stiction, as an equivalent valve command: while moving, the command is
-    /// offset by `kinetic_v` against the motion; from rest it must exceed `breakaway_v` (≥ kinetic),
-    /// and the flow it lets through must first build up the breakaway pressure: the piston starts
-    /// once the dead-zone output integrated since it stuck reaches `breakaway_charge_v_s` (V·s; a
-    /// start delay of charge/u_d, longer for small commands). "Rest" = model velocity below
-    /// `stick_velocity_m_s`.
+    /// Coulomb friction with stiction. In a flow-controlled pneumatic cylinder the friction is held
+    /// by a pressure difference across the piston, so it acts on the flow: the dead-zone output,
+    /// integrated, first swings a held state across ±`breakaway_charge_v_s` (V·s; play of width
+    /// twice that on the integrated flow) and only the excess moves the piston. A move in the same
+    /// direction as the last starts at once; a reversal waits 2·charge/u_d. As command offsets
+    /// (the physics of a force-controlled drive), while moving the command is also offset by
+    /// `kinetic_v` against the motion, and from rest it must exceed `breakaway_v` (≥ kinetic);
+    /// "rest" = model velocity below `stick_velocity_m_s`.
     CoulombFriction {
         kinetic_v: f64,
         breakaway_v: f64,
@@ -431,7 +433,7 @@ struct State {
     air: [f64; 4],
     /// Backlash output (measured-side position, deviation from y0, without sensor drift).
     b: f64,
-    /// Friction: dead-zone output integrated while stuck (V·s).
+    /// Friction: the held pressure difference as integrated flow, within ±charge (V·s).
     charge: f64,
 }
 
@@ -543,12 +545,10 @@ impl Chain {
     fn step(&self, s: &mut State, v: f64) {
         let tau = s.t as f64 * self.ts;
         let mut c = v;
-        let mut blocked = false;
         if let Some(f) = &self.friction {
             let vel = (s.x[0] - s.x[VELOCITY_WINDOW]) / (VELOCITY_WINDOW as f64 * self.ts);
             if vel.abs() > f.stick {
                 c -= f.kinetic * vel.signum();
-                s.charge = 0.0;
             } else {
                 c = if c > f.breakaway {
                     c - f.breakaway
@@ -557,14 +557,17 @@ impl Chain {
                 } else {
                     0.0
                 };
-                if f.charge > 0.0 {
-                    // Stuck: the flow builds up the breakaway pressure first.
-                    s.charge += self.m.deadzone.apply(c) * self.ts;
-                    blocked = s.charge.abs() < f.charge * (1.0 - 1e-12);
-                }
             }
         }
-        let mut d = if blocked { 0.0 } else { self.m.deadzone.apply(c) };
+        let mut d = self.m.deadzone.apply(c);
+        if let Some(f) = self.friction.as_ref().filter(|f| f.charge > 0.0) {
+            // The pressure difference that holds the friction: the flow first swings it across
+            // ±charge (play on the integrated flow); only the excess moves the piston.
+            let p = s.charge + d * self.ts;
+            let held = p.clamp(-f.charge, f.charge);
+            d = (p - held) / self.ts;
+            s.charge = held;
+        }
         if self.asym != 0.0 {
             d *= if d > 0.0 { 1.0 + self.asym } else { 1.0 - self.asym };
         }
