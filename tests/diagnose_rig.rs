@@ -9,7 +9,8 @@
 //! effect is named on at least 3 seeds (the rest stay silent). One test
 //! has two effects at once (dead time + direction asymmetry). Valve saturation is proven with the
 //! richer model (`pipe::Pipeline::rich`, fifth-order ARX and a step-test warm-up), whose clean
-//! rig and dead-time proof are checked as well, and so is a load change (a heavier moving mass).
+//! rig and dead-time proof are checked as well, and so are Coulomb friction and a load change (a
+//! heavier moving mass).
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
