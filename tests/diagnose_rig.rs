@@ -249,6 +249,38 @@ fn rich_model_coulomb_friction_is_named_and_measured() {
     assert!(named >= 4, "coulomb_friction: named on {named} of 5 seeds, expected at least 4");
 }
 
+/// The friction's charge follows the force: on seeds 1 and 2, +20, +40 and +60 N are each named,
+/// and the fitted charge grows with the force on both (0.042 / 0.062 / 0.085 and 0.034 / 0.052 /
+/// 0.074 V·s today; about 0.001 V·s per N, two thirds of what the air-spring stiffness gives, on
+/// top of an offset the clean rig's own 20 N leaves).
+#[test]
+fn rich_model_friction_charge_grows_with_the_force() {
+    let cfg = pipe::rig_config();
+    let pipeline = pipe::Pipeline::rich(&cfg);
+    let jobs: Vec<(u64, f64)> = [1u64, 2].iter().flat_map(|&s| [20.0, 40.0, 60.0].map(|f| (s, f))).collect();
+    let charges: Vec<(u64, f64, f64)> = jobs
+        .par_iter()
+        .map(|&(seed, force)| {
+            let mut effects = Effects::none();
+            effects.parse_assignment(&format!("coulomb_friction={force}")).unwrap();
+            let d = pipe::run(&pipe::record_with(&cfg, &effects, seed, &pipeline), seed).diagnosis;
+            let charge = d
+                .findings
+                .first()
+                .filter(|f| f.effect == "coulomb_friction")
+                .and_then(|f| f.parameters.iter().find(|p| p.name == "breakaway_charge_v_s"))
+                .map_or(f64::NAN, |p| p.value);
+            (seed, force, charge)
+        })
+        .collect();
+    for seed in [1u64, 2] {
+        let c: Vec<f64> = charges.iter().filter(|r| r.0 == seed).map(|r| r.2).collect();
+        eprintln!("seed {seed}: charge at +20 / +40 / +60 N = {c:?} V·s");
+        assert!(c.iter().all(|v| v.is_finite()), "seed {seed}: friction not named at every force: {c:?}");
+        assert!(c[0] < c[1] && c[1] < c[2], "seed {seed}: charge does not grow with the force: {c:?}");
+    }
+}
+
 #[test]
 fn rig_dead_time_and_direction_asymmetry_together_are_both_named() {
     // 30 ms of delay and a 30 % weaker extension side (conductance 0.7: asymmetry
