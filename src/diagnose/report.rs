@@ -142,11 +142,12 @@ fn regime_plot(
             let umax = p.ctx.u_absmax.max(0.1);
             by(&p.u.iter().map(|v| v.abs()).collect::<Vec<_>>(), &linspace(0.0, umax * 1.0001, 12), "Residual against command magnitude", "|u| (V)")
         }
-        "coulomb_friction" | "air_compressibility" => {
+        "air_compressibility" => {
             let x: Vec<f64> = l.since_start.iter().map(|v| v.min(10.0)).collect();
             by(&x, &linspace(0.0, 1.0, 20), "Residual against time since a start from rest", "time since start (s)")
         }
-        "backlash" => {
+        // Friction: a reversal must first swing the pressure that holds it.
+        "coulomb_friction" | "backlash" => {
             let x: Vec<f64> = l.since_reversal.iter().map(|v| v.min(10.0)).collect();
             by(&x, &linspace(0.0, 1.0, 20), "Residual against time since a velocity reversal", "time since reversal (s)")
         }
