@@ -128,21 +128,21 @@ pub fn explain(i: &Inputs) -> Explained {
                 ));
             }
             text.push(format!(
-                "The friction is held by a pressure difference across the piston: before the piston moves the other way, \
-                 the valve must swing it, which takes {:.3} V·s of flow (the travel {:.1} mm at the model's gain of {:.0} \
-                 mm/s per V; a delay of {:.0} ms at the largest command). Moves in the same direction as the last one \
-                 start at once.",
-                2.0 * breakaway_charge_v_s,
-                2e3 * travel,
+                "The friction is held by a pressure difference across the piston, worth {:.1} mm of travel at the \
+                 model's gain of {:.0} mm/s per V (the friction force over the air spring's stiffness). Before the \
+                 piston moves the other way the valve must swing it across, which takes {:.3} V·s of flow (a delay of \
+                 {:.0} ms at the largest command); a move in the same direction as the last one starts at once.",
+                1e3 * travel,
                 kv * 1e3,
+                2.0 * breakaway_charge_v_s,
                 2e3 * breakaway_charge_v_s / u_full
             ));
             format!(
-                "The model misses Coulomb friction: reversing the pressure difference that holds it takes {:.3} V·s of valve \
-                 flow, the travel of {:.1} mm (times the air spring's stiffness, the friction force; the model has no \
-                 force scale).",
-                2.0 * breakaway_charge_v_s,
-                2e3 * travel
+                "The model misses Coulomb friction: the pressure difference that holds it is worth {:.1} mm of travel \
+                 (friction force ÷ air-spring stiffness; the model has no force scale), so every reversal first spends \
+                 {:.3} V·s of valve flow swinging it.",
+                1e3 * travel,
+                2.0 * breakaway_charge_v_s
             )
         }
         Effect::Backlash { play_m } => {
