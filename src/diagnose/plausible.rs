@@ -1,6 +1,7 @@
 //! Physical plausibility beyond the fit: checks that a fitted effect is the physics it names, not
 //! just a shape that happens to lower the residual (an end stop nothing rests against, an "air
-//! spring" stiffer than the model's own). A candidate that fails one is rejected with the reason.
+//! spring" stiffer than the model's own, a load "change" the recording before it agrees with). A
+//! candidate that fails one is rejected with the reason.
 
 use super::select::{Problem, Stage};
 use crate::model::augmented::Effect;
