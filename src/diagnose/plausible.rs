@@ -26,9 +26,9 @@ pub fn implausible(p: &Problem, joint: &Stage, e: &Effect) -> Option<String> {
 /// longer in a slower mode).
 fn not_a_change(p: &Problem, joint: &Stage, at_s: f64, mass_factor: f64) -> Option<String> {
     let at = ((at_s / p.ts).round() as usize).min(p.y.len());
-    let moving = |t: usize| t >= 2 && t + 2 < p.y.len() && (p.y[t + 2] - p.y[t - 2]).abs() > 4.0 * p.ts * p.ctx.v_rest;
-    let before_moving = (0..at).filter(|&t| moving(t)).count() as f64;
-    let all_moving = (0..p.y.len()).filter(|&t| moving(t)).count() as f64;
+    let moving: Vec<bool> = super::signals::velocity(p.y, p.ts).iter().map(|v| v.abs() > p.ctx.v_rest).collect();
+    let before_moving = moving[..at].iter().filter(|&&m| m).count() as f64;
+    let all_moving = moving.iter().filter(|&&m| m).count() as f64;
     let share = before_moving / all_moving.max(1.0);
     if share < MIN_MOTION_BEFORE_CHANGE {
         return Some(format!(

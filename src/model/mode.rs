@@ -53,22 +53,32 @@ fn find(arx: &Arx, ts: f64) -> Option<Mode> {
     Some(Mode { roots, chosen })
 }
 
+impl Mode {
+    /// The mode's poles in continuous time (rad/s).
+    fn continuous_poles(&self, ts: f64) -> Vec<C> {
+        self.chosen.iter().map(|&i| continuous(self.roots[i], ts)).collect()
+    }
+
+    /// `√c₀` for a pole pair, `1/τ` for a single real pole, rad/s.
+    fn frequency(&self, ts: f64) -> f64 {
+        match self.continuous_poles(ts).as_slice() {
+            [s1, s2] => (s1 * s2).re.abs().sqrt(),
+            [s1] => s1.re.abs(),
+            _ => unreachable!("a mode has one or two poles"),
+        }
+    }
+}
+
 /// The mode's natural frequency in rad/s: `√c₀` for a pole pair, `1/τ` for a single real pole.
 /// `None` when the ARX has no mode besides the integrator.
 pub fn mode_frequency(arx: &Arx, ts: f64) -> Option<f64> {
-    let m = find(arx, ts)?;
-    let s: Vec<C> = m.chosen.iter().map(|&i| continuous(m.roots[i], ts)).collect();
-    Some(match s.as_slice() {
-        [s1, s2] => (s1 * s2).re.abs().sqrt(),
-        [s1] => s1.re.abs(),
-        _ => unreachable!("a mode has one or two poles"),
-    })
+    find(arx, ts).map(|m| m.frequency(ts))
 }
 
 /// The air spring's natural frequency in rad/s: [`mode_frequency`] when the mode is a pole pair;
 /// `None` for a first-order velocity lag (no spring) or no mode at all.
 pub fn spring_frequency(arx: &Arx, ts: f64) -> Option<f64> {
-    find(arx, ts).filter(|m| m.chosen.len() == 2).and_then(|_| mode_frequency(arx, ts))
+    find(arx, ts).filter(|m| m.chosen.len() == 2).map(|m| m.frequency(ts))
 }
 
 /// The ARX with its moving mass × `mu` (> 0): the mode's continuous coefficients divided by `mu`,
@@ -79,8 +89,7 @@ pub fn heavier(arx: &Arx, mu: f64, ts: f64) -> Option<Arx> {
     if mu == 1.0 {
         return Some(arx.clone());
     }
-    let s: Vec<C> = m.chosen.iter().map(|&i| continuous(m.roots[i], ts)).collect();
-    let moved_s: Vec<C> = match s.as_slice() {
+    let moved_s: Vec<C> = match m.continuous_poles(ts).as_slice() {
         [s1, s2] => {
             let c1 = -(s1 + s2).re / mu;
             let c0 = (s1 * s2).re / mu;
@@ -91,12 +100,13 @@ pub fn heavier(arx: &Arx, mu: f64, ts: f64) -> Option<Arx> {
         _ => unreachable!("a mode has one or two poles"),
     };
     let moved: Vec<C> = moved_s.iter().map(|s| (s * ts).exp()).collect();
-    let dc = |z: &mut dyn Iterator<Item = C>| z.fold(C::new(1.0, 0.0), |acc, z| acc * (C::new(1.0, 0.0) - z)).re;
-    let before = dc(&mut m.chosen.iter().map(|&i| m.roots[i]));
+    let old: Vec<C> = m.chosen.iter().map(|&i| m.roots[i]).collect();
+    let dc = |z: &[C]| z.iter().fold(C::new(1.0, 0.0), |acc, z| acc * (1.0 - z)).re;
+    let before = dc(&old);
     if before.abs() < 1e-12 {
         return None;
     }
-    let after = dc(&mut moved.iter().copied());
+    let after = dc(&moved);
     let mut roots = m.roots.clone();
     for (&i, &z) in m.chosen.iter().zip(&moved) {
         roots[i] = z;
