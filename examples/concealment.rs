@@ -159,7 +159,7 @@ fn candidates(name: &str, duration: f64) -> Vec<Effect> {
             }
             v
         }
-        "supply_pressure_drift" => grid(-0.015, 0.005, 11).into_iter().map(|r| Effect::SupplyPressureDrift { gain_rate_per_s: r }).collect(),
+        "supply_pressure_drift" => grid(-0.015, 0.005, 11).into_iter().map(|r| Effect::SupplyPressureDrift { pressure_rate_per_s: r }).collect(),
         "valve_saturation" => grid(2.0, 5.0, 13).into_iter().map(|u| Effect::ValveSaturation { u_sat_v: u }).collect(),
         "dead_time" => grid(0.0, 0.05, 11).into_iter().map(|d| Effect::DeadTime { delay_s: d }).collect(),
         _ => unreachable!("no grid for {name}"),

@@ -54,6 +54,9 @@ struct Args {
     /// Step sizes of the step test, mm (the proofs use 30,120).
     #[arg(long, value_delimiter = ',', default_value = "30,120")]
     steps_mm: Vec<f64>,
+    /// Only these candidates (§7 names, comma-separated); all when empty.
+    #[arg(long, value_delimiter = ',')]
+    candidates: Vec<String>,
     /// Also print the rejected candidates and why.
     #[arg(long)]
     rejected: bool,
@@ -140,7 +143,7 @@ fn main() {
         .par_iter()
         .map(|(case, effects, seed)| {
             let c = pipe::record_with(&cfg, effects, *seed, &pipeline);
-            let opts = Options { seed: *seed, long_horizon_s: a.horizon, ..Options::default() };
+            let opts = Options { seed: *seed, long_horizon_s: a.horizon, candidates: a.candidates.clone(), ..Options::default() };
             match diagnose(&c.model, &c.steps, &opts, &|_| {}) {
                 Ok(o) => report(case, *seed, &o.diagnosis, &a),
                 Err(e) => format!("{case} · seed {seed}: diagnosis failed: {e}\n"),

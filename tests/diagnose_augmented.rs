@@ -148,20 +148,51 @@ fn backlash_is_a_play_operator_and_the_observer_tracks_it() {
 }
 
 #[test]
-fn supply_pressure_drift_scales_the_gain_linearly() {
+fn supply_pressure_drift_scales_the_gain_by_its_power_of_the_supply() {
+    // A pure integrator has no air spring to soften: only the gain follows p(t)/p(0) = 1 + r t.
     let k = 0.05;
     let rate = -0.01;
-    let a = aug(integrator(k), vec![Effect::SupplyPressureDrift { gain_rate_per_s: rate }]);
+    let a = aug(integrator(k), vec![Effect::SupplyPressureDrift { pressure_rate_per_s: rate }]);
     let u = vec![2.0; 3000];
     let y = a.simulate(&u, 0.0);
-    // dy/dt = K u (1 + rate t): y(t) = K u (t + rate t² / 2), sampled with one sample of delay.
-    for t in [100usize, 1000, 2999] {
-        let tt = t as f64 * TS;
-        let n = t as f64; // y(t) = Σ_{j<t} K u Ts (1 + rate j Ts)
-        let expect = k * 2.0 * TS * (n + rate * TS * n * (n - 1.0) / 2.0);
-        assert_relative_eq!(y[t], expect, max_relative = 1e-12);
-        assert!(expect < k * 2.0 * tt); // decreasing gain
+    let gamma = epa::model::augmented::SUPPLY_GAIN_EXPONENT;
+    // y(t) = Σ_{j<t} K u Ts (1 + r j Ts)^γ (one sample of delay).
+    let mut expect = 0.0;
+    for (t, yt) in y.iter().enumerate() {
+        assert_relative_eq!(*yt, expect, max_relative = 1e-10, epsilon = 1e-15);
+        expect += k * 2.0 * TS * (1.0 + rate * t as f64 * TS).powf(gamma);
     }
+    assert!(y[2999] < k * 2.0 * 2999.0 * TS, "a falling supply slows the piston");
+}
+
+#[test]
+fn supply_pressure_drift_softens_the_air_spring_as_the_supply_falls() {
+    // Integrator × an air spring at 40 rad/s; the supply falls to 64 % of its start over 36 s, so
+    // the spring ends at 0.8 × 40 = 32 rad/s. Reference: the ringing period of the velocity after a
+    // short pulse, early and late, from its zero crossings.
+    let w = 40.0;
+    let zeta = 0.05;
+    let s = nalgebra::Complex::new(-zeta * w, w * (1.0f64 - zeta * zeta).sqrt());
+    let z = (s * TS).exp();
+    let a_poly = epa::control::poly::from_roots(&[nalgebra::Complex::new(1.0, 0.0), z, z.conj()]);
+    let arx = Arx::new(a_poly[1..].to_vec(), vec![1e-3], 1).unwrap();
+    let rate = -0.36 / 36.0;
+    let m = aug(Hammerstein::new(DeadZone::identity(), arx).unwrap(), vec![Effect::SupplyPressureDrift { pressure_rate_per_s: rate }]);
+    let period_at = |t0: f64| {
+        let n0 = (t0 / TS) as usize;
+        let mut u = vec![0.0; n0 + 200];
+        u[n0] = 1.0;
+        let y = m.simulate(&u, 0.0);
+        let v: Vec<f64> = y.windows(2).map(|p| p[1] - p[0]).collect();
+        let base = v[n0 + 150];
+        let crossings: Vec<usize> =
+            (n0 + 2..n0 + 150).filter(|&i| (v[i] - base).signum() != (v[i - 1] - base).signum()).collect();
+        2.0 * (crossings[crossings.len() - 1] - crossings[0]) as f64 * TS / (crossings.len() - 1) as f64
+    };
+    let early = 2.0 * std::f64::consts::PI / period_at(0.0);
+    let late = 2.0 * std::f64::consts::PI / period_at(35.0);
+    assert!((early - w).abs() < 0.05 * w, "early ringing at {early:.1} rad/s, expected {w}");
+    assert!((late - 0.8 * w).abs() < 0.05 * w, "late ringing at {late:.1} rad/s, expected {}", 0.8 * w);
 }
 
 #[test]
@@ -290,7 +321,7 @@ fn every_effect_is_predicted_exactly_on_its_own_noise_free_data() {
         Effect::DeadTime { delay_s: 0.033 },
         Effect::CoulombFriction { kinetic_v: 0.2, breakaway_v: 0.5, breakaway_charge_v_s: 0.02, stick_velocity_m_s: 0.003 },
         Effect::DirectionAsymmetry { asymmetry: 0.1 },
-        Effect::SupplyPressureDrift { gain_rate_per_s: -0.01 },
+        Effect::SupplyPressureDrift { pressure_rate_per_s: -0.01 },
         Effect::LoadChange { at_s: 2.0, mass_factor: 1.6 },
         Effect::AirCompressibility { wn_rad_s: 40.0, zeta: 0.4 },
         Effect::EndStop { y_min_m: -0.05, y_max_m: 0.06 },

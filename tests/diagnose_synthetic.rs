@@ -42,7 +42,8 @@ fn cases() -> Vec<(Effect, &'static str, f64, f64)> {
             0.006,
         ),
         (Effect::Backlash { play_m: 0.001 }, "play_m", 0.001, 0.0003),
-        (Effect::SupplyPressureDrift { gain_rate_per_s: -0.006 }, "gain_rate_per_s", -0.006, 0.0015),
+        // The plant's velocity lag has no spring: only the gain follows, ∝ p^0.25 (6 % over 20 s).
+        (Effect::SupplyPressureDrift { pressure_rate_per_s: -0.012 }, "pressure_rate_per_s", -0.012, 0.003),
         // Located to within one step hold (the change is only visible when the piston moves).
         (Effect::LoadChange { at_s: 14.0, mass_factor: 1.5 }, "mass_factor", 1.5, 0.1),
         (Effect::SensorDrift { rate_m_s: 2e-4 }, "rate_m_s", 2e-4, 5e-5),

@@ -107,9 +107,10 @@ pub fn library(ctx: &Context) -> Vec<Candidate> {
         },
         Candidate {
             name: "supply_pressure_drift",
-            params: vec![p("gain_rate_per_s", "1/s", -0.5 / t, 0.5 / t)],
+            // The supply at half to one and a half times its start by the end of the recording.
+            params: vec![p("pressure_rate_per_s", "1/s", -0.5 / t, 0.5 / t)],
             neutral: vec![0.0],
-            build: |x, _| Effect::SupplyPressureDrift { gain_rate_per_s: x[0] },
+            build: |x, _| Effect::SupplyPressureDrift { pressure_rate_per_s: x[0] },
         },
         Candidate {
             name: "load_change",

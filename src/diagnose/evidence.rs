@@ -1,6 +1,6 @@
 //! Explaining a finding in words and numbers: where the residual it removes lay (time, regime), the
 //! effect-specific signature (lag, saturation share, drift, …), and physical conversions the model
-//! allows (a friction command offset as a velocity at the model's gain; a gain drift as Pa/s when
+//! allows (a friction command offset as a velocity at the model's gain; a supply drift as Pa/s when
 //! the user gives the supply pressure).
 
 use serde_json::{json, Map};
@@ -157,37 +157,40 @@ pub fn explain(i: &Inputs) -> Explained {
             ));
             format!("The model misses a backlash (play) of about {:.2} mm between the piston and the measured position.", play_m * 1e3)
         }
-        Effect::SupplyPressureDrift { gain_rate_per_s } => {
-            let change = gain_rate_per_s * duration;
-            numbers.insert("gain_rate_per_s".into(), json!(gain_rate_per_s));
-            numbers.insert("gain_change_over_recording".into(), json!(change));
+        Effect::SupplyPressureDrift { pressure_rate_per_s: rate } => {
+            let change = rate * duration;
+            numbers.insert("pressure_rate_per_s".into(), json!(rate));
+            numbers.insert("supply_change_over_recording".into(), json!(change));
             let first_last = early_late(&removed, i.idx, ts, duration);
             numbers.insert("removed_energy_share_last_third".into(), json!(first_last.1));
+            let spring = crate::model::mode::spring_frequency(&p.stage_model(i.after).base.arx, ts);
             let mut pa = String::new();
             if let Some(ps) = i.supply_pressure_pa {
-                derived.push(param("supply_pressure_rate_pa_s", gain_rate_per_s * ps, "Pa/s"));
-                pa = format!(
-                    "; at the given supply pressure of {:.0} kPa that is about {:.0} Pa/s, assuming flow ∝ supply pressure",
-                    ps / 1e3,
-                    gain_rate_per_s * ps
-                );
+                derived.push(param("supply_pressure_rate_pa_s", rate * ps, "Pa/s"));
+                pa = format!("; from the given supply of {:.0} kPa that is about {:.0} Pa/s", ps / 1e3, rate * ps);
             }
+            let air = spring.map_or(String::new(), |w| {
+                let end = (1.0 + change).max(0.0).sqrt() * w;
+                numbers.insert("spring_frequency_start_rad_s".into(), json!(w));
+                numbers.insert("spring_frequency_end_rad_s".into(), json!(end));
+                format!(", its air spring from {w:.0} to {end:.0} rad/s")
+            });
             text.push(format!(
-                "The valve gain {} by {:.1} % over the {:.0} s recording ({:+.3} %/s){pa}; {} of the residual energy \
-                 this removes lies in the first third and {} in the last.",
+                "The supply pressure {} by {:.1} % over the {:.0} s recording ({:+.3} %/s){pa}; it takes the chamber \
+                 pressures along{air}. {} of the residual energy this removes lies in the first third and {} in the last.",
                 if change < 0.0 { "falls" } else { "rises" },
                 100.0 * change.abs(),
                 duration,
-                100.0 * gain_rate_per_s,
+                100.0 * rate,
                 pct(first_last.0),
                 pct(first_last.1)
             ));
             format!(
-                "The model misses a drift of the supply pressure: the valve gain {} by about {:.0} % over the recording ({:+.2} %/s{}).",
+                "The model misses a drift of the supply pressure: it {} by about {:.0} % over the recording ({:+.2} %/s{}).",
                 if change < 0.0 { "falls" } else { "rises" },
                 100.0 * change.abs(),
-                100.0 * gain_rate_per_s,
-                i.supply_pressure_pa.map_or(String::new(), |ps| format!(", ≈ {:.0} Pa/s", gain_rate_per_s * ps))
+                100.0 * rate,
+                i.supply_pressure_pa.map_or(String::new(), |ps| format!(", ≈ {:.0} Pa/s", rate * ps))
             )
         }
         Effect::LoadChange { at_s, mass_factor } => {

@@ -63,7 +63,8 @@ pub struct Options {
     pub candidates: Vec<String>,
     pub thresholds: Thresholds,
     pub seed: u64,
-    /// Supply pressure in Pa, if the user knows it: converts a gain drift into Pa/s.
+    /// Supply pressure in Pa at the recording's start, if the user knows it: reports a supply drift
+    /// also in Pa/s.
     pub supply_pressure_pa: Option<f64>,
     /// Allow re-fitting the ARX by least squares with each candidate's effect in place, when the
     /// re-fitted plain model predicts the fit blocks better than the given one. Off by default:

@@ -10,6 +10,8 @@
 //!   ─ backlash ─ sensor_drift ─ measured y
 //! ```
 //!
+//! A supply drift acts twice: on the flow before the ARX and on the ARX's air spring.
+//!
 //! Times inside effects (`at_s`, drift) count from the first sample (t = k·Ts), because prediction
 //! sees only `u` and `y`. The ARX acts on deviations from `y0 = y[0]`, exactly as in
 //! [`Hammerstein::predict`]; with no effects the two predictors agree sample for sample.
@@ -47,8 +49,12 @@ pub enum Effect {
     ValveSaturation { u_sat_v: f64 },
     /// Play of total width `play_m` between the piston and the measured position.
     Backlash { play_m: f64 },
-    /// The valve gain drifts linearly in time, `1 + gain_rate_per_s · t` (supply pressure drifting).
-    SupplyPressureDrift { gain_rate_per_s: f64 },
+    /// The supply pressure drifts linearly, `p(t) = p(0) · (1 + pressure_rate_per_s · t)`, from the
+    /// model's own at the first sample. The chamber pressures follow it, and with them the air
+    /// spring's stiffness (the mode's `c₀` × p(t)/p(0), so ω ∝ √p); the velocity gain follows only
+    /// weakly, × (p(t)/p(0))^[`SUPPLY_GAIN_EXPONENT`], since the valve meters flow per chamber
+    /// pressure.
+    SupplyPressureDrift { pressure_rate_per_s: f64 },
     /// From `at_s` on, the moving mass is × `mass_factor`: the ARX's mode between flow and velocity
     /// (the air spring) slows, the velocity gain stays (see [`super::mode`]).
     LoadChange { at_s: f64, mass_factor: f64 },
@@ -105,7 +111,9 @@ impl Effect {
             Effect::DeadTime { delay_s } => vec![("delay_s", delay_s, "s")],
             Effect::ValveSaturation { u_sat_v } => vec![("u_sat_v", u_sat_v, "V")],
             Effect::Backlash { play_m } => vec![("play_m", play_m, "m")],
-            Effect::SupplyPressureDrift { gain_rate_per_s } => vec![("gain_rate_per_s", gain_rate_per_s, "1/s")],
+            Effect::SupplyPressureDrift { pressure_rate_per_s } => {
+                vec![("pressure_rate_per_s", pressure_rate_per_s, "1/s")]
+            }
             Effect::LoadChange { at_s, mass_factor } => vec![("at_s", at_s, "s"), ("mass_factor", mass_factor, "1")],
             Effect::DirectionAsymmetry { asymmetry } => vec![("asymmetry", asymmetry, "1")],
             Effect::AirCompressibility { wn_rad_s, zeta } => {
@@ -235,7 +243,7 @@ impl AugmentedModel {
 
     /// Free-run simulation from rest at `y0` (m): `y[k]` is the output at sample k, before `u[k]` acts.
     pub fn simulate(&self, u: &[f64], y0: f64) -> Vec<f64> {
-        let c = Chain::new(self, y0);
+        let c = Chain::new(self, y0, u.len());
         let v = c.command(u);
         let mut s = c.rest();
         v.iter()
@@ -268,7 +276,7 @@ impl AugmentedModel {
     pub fn arx_data(&self, u: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
         assert_eq!(u.len(), y.len(), "arx_data: u and y must have the same length");
         let y0 = y.first().copied().unwrap_or(0.0);
-        let c = Chain::new(self, y0);
+        let c = Chain::new(self, y0, y.len());
         let v = c.command(u);
         let mut s = c.rest();
         let n = y.len();
@@ -289,7 +297,7 @@ impl AugmentedModel {
         debug_assert!(at.windows(2).all(|w| w[0] < w[1]), "predict_at: indices must be sorted");
         let k = k.max(1);
         let y0 = y.first().copied().unwrap_or(0.0);
-        let c = Chain::new(self, y0);
+        let c = Chain::new(self, y0, y.len());
         let v = c.command(u);
         let start = c.history() + c.delay_samples() + k - 1;
         let mut obs = c.rest();
@@ -351,7 +359,8 @@ pub struct AugmentedSim {
 impl AugmentedSim {
     /// Start at rest at `y0` (m).
     pub fn new(model: &AugmentedModel, y0: f64) -> Self {
-        let chain = Chain::new(model, y0);
+        // Open-ended: the ARX schedule covers the whole range a drift can reach.
+        let chain = Chain::new(model, y0, usize::MAX / 2);
         let state = chain.rest();
         let keep = chain.delay_samples() + 2;
         AugmentedSim { chain, state, u_past: vec![0.0; keep] }
@@ -391,10 +400,65 @@ struct Friction {
     stick: f64,
 }
 
-/// From `at` (s) on, the ARX of the heavier mass.
-struct Load {
-    at: f64,
-    arx: super::Arx,
+/// Steps of the drifting spring stiffness between two pre-computed ARXs (ln units: 0.5 %).
+const STIFFNESS_STEP: f64 = 0.005;
+/// The supply ratio a drift is held within (a supply at a fifth, or five times, its start).
+const SUPPLY_RANGE: (f64, f64) = (0.2, 5.0);
+
+/// How the velocity gain follows the supply pressure, gain ∝ p^exponent. A flow-metering valve
+/// sets the velocity by volume flow, which hardly depends on the pressure level (choked flow is
+/// ∝ p, the chamber density too). Measured on the virtual rig identified at 400, 500 and 600 kPa
+/// (`examples/supply_physics.rs`): the steady velocity gives ≈ 0.1, the 0.5 s-ahead fit of moves
+/// ≈ 0.25 (the start of a move, when the chambers are off their working pressures, loses more).
+pub const SUPPLY_GAIN_EXPONENT: f64 = 0.25;
+
+/// p(t)/p(0) of a supply drifting at `rate` (1/s), held within [`SUPPLY_RANGE`].
+fn supply_ratio(rate: f64, t: f64) -> f64 {
+    (1.0 + rate * t).clamp(SUPPLY_RANGE.0, SUPPLY_RANGE.1)
+}
+
+/// The ARX in force at each sample when the mechanics change along the recording: a heavier mass
+/// from `load_at` on (load_change), and the air spring's stiffness following the supply pressure,
+/// `1 + rate·t` (supply_pressure_drift), quantised to [`STIFFNESS_STEP`] so that a few dozen
+/// ARXs, computed once, serve a whole recording.
+struct ArxSchedule {
+    load_at: f64,
+    rate: f64,
+    /// Index of ln(stiffness)/step of `before[0]` / `after[0]`.
+    k_lo: i64,
+    before: Vec<super::Arx>,
+    after: Vec<super::Arx>,
+}
+
+impl ArxSchedule {
+    /// `None` when nothing changes or the ARX has no mode to change. `samples`: how far in time
+    /// the schedule must reach.
+    fn new(arx: &super::Arx, ts: f64, load: Option<(f64, f64)>, rate: f64, samples: usize) -> Option<Self> {
+        if load.is_none() && rate == 0.0 {
+            return None;
+        }
+        let shift = super::mode::ModeShift::new(arx, ts)?;
+        let k = |t: f64| Self::index(rate, t);
+        let end = samples as f64 * ts;
+        let (k_lo, k_hi) = (k(0.0).min(k(end)), k(0.0).max(k(end)));
+        let levels = |mass: f64| -> Vec<super::Arx> {
+            (k_lo..=k_hi).map(|i| shift.arx(mass, (i as f64 * STIFFNESS_STEP).exp())).collect()
+        };
+        let (load_at, mass) = load.unwrap_or((f64::INFINITY, 1.0));
+        let after = if load.is_some() { levels(mass) } else { vec![] };
+        Some(ArxSchedule { load_at, rate, k_lo, before: levels(1.0), after })
+    }
+
+    fn index(rate: f64, t: f64) -> i64 {
+        let s = supply_ratio(rate, t);
+        (s.ln() / STIFFNESS_STEP).round() as i64
+    }
+
+    fn at(&self, tau: f64, ts: f64) -> &super::Arx {
+        let levels = if tau >= self.load_at - 1e-9 * ts { &self.after } else { &self.before };
+        let i = (Self::index(self.rate, tau) - self.k_lo).clamp(0, levels.len() as i64 - 1);
+        &levels[i as usize]
+    }
 }
 
 /// Tustin-discretised `wn² / (s² + 2ζ wn s + wn²)`: `y = b0 (x + 2x₁ + x₂) − a1 y₁ − a2 y₂`.
@@ -412,8 +476,8 @@ struct Chain {
     delay: Option<(usize, f64)>,
     friction: Option<Friction>,
     asym: f64,
-    drift_gain: f64,
-    load: Option<Load>,
+    supply_rate: f64,
+    arx_schedule: Option<ArxSchedule>,
     air: Option<Biquad>,
     stop: Option<(f64, f64)>,
     play: f64,
@@ -438,7 +502,9 @@ struct State {
 }
 
 impl Chain {
-    fn new(am: &AugmentedModel, y0: f64) -> Self {
+    /// `samples`: the length of the recording the chain runs along (how far its ARX schedule
+    /// must reach).
+    fn new(am: &AugmentedModel, y0: f64, samples: usize) -> Self {
         let ts = am.ts;
         let mut c = Chain {
             m: am.base.clone(),
@@ -448,14 +514,15 @@ impl Chain {
             delay: None,
             friction: None,
             asym: 0.0,
-            drift_gain: 0.0,
-            load: None,
+            supply_rate: 0.0,
+            arx_schedule: None,
             air: None,
             stop: None,
             play: 0.0,
             sensor_rate: 0.0,
             nx: am.base.arx.na().max(1),
         };
+        let mut load = None;
         for e in &am.effects {
             match *e {
                 Effect::ValveSaturation { u_sat_v } => c.sat = Some(u_sat_v),
@@ -474,13 +541,8 @@ impl Chain {
                     c.nx = c.nx.max(VELOCITY_WINDOW + 1);
                 }
                 Effect::DirectionAsymmetry { asymmetry } => c.asym = asymmetry,
-                Effect::SupplyPressureDrift { gain_rate_per_s } => c.drift_gain = gain_rate_per_s,
-                Effect::LoadChange { at_s, mass_factor } => {
-                    // An ARX without a mode (validated against in `AugmentedModel::validate`;
-                    // possible only inside the optimiser) keeps its ARX.
-                    let arx = super::mode::heavier(&c.m.arx, mass_factor, ts).unwrap_or_else(|| c.m.arx.clone());
-                    c.load = Some(Load { at: at_s, arx });
-                }
+                Effect::SupplyPressureDrift { pressure_rate_per_s } => c.supply_rate = pressure_rate_per_s,
+                Effect::LoadChange { at_s, mass_factor } => load = Some((at_s, mass_factor)),
                 Effect::AirCompressibility { wn_rad_s, zeta } => {
                     // Pre-warped so the resonance sits at wn exactly.
                     let w = 2.0 / ts * (wn_rad_s * ts / 2.0).tan();
@@ -497,6 +559,9 @@ impl Chain {
                 Effect::Backlash { play_m } => c.play = play_m,
             }
         }
+        // An ARX without a mode (validated against in `AugmentedModel::validate`; possible only
+        // inside the optimiser) keeps its ARX.
+        c.arx_schedule = ArxSchedule::new(&c.m.arx, ts, load, c.supply_rate, samples);
         c
     }
 
@@ -571,19 +636,19 @@ impl Chain {
         if self.asym != 0.0 {
             d *= if d > 0.0 { 1.0 + self.asym } else { 1.0 - self.asym };
         }
-        if self.drift_gain != 0.0 {
-            d *= (1.0 + self.drift_gain * tau).max(0.0);
-        }
         if let Some(q) = &self.air {
             let a = &mut s.air;
             let out = q.b0 * (d + 2.0 * a[0] + a[1]) - q.a1 * a[2] - q.a2 * a[3];
             *a = [d, a[0], out, a[2]];
             d = out;
         }
+        if self.supply_rate != 0.0 {
+            d *= supply_ratio(self.supply_rate, tau).powf(SUPPLY_GAIN_EXPONENT);
+        }
         super::push_front(&mut s.ud, d);
-        let arx = match &self.load {
-            Some(l) if tau >= l.at - 1e-9 * self.ts => &l.arx,
-            _ => &self.m.arx,
+        let arx = match &self.arx_schedule {
+            Some(a) => a.at(tau, self.ts),
+            None => &self.m.arx,
         };
         let mut xn = arx.next_output(&s.x, &s.ud);
         if let Some((lo, hi)) = self.stop {

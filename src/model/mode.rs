@@ -85,35 +85,68 @@ pub fn spring_frequency(arx: &Arx, ts: f64) -> Option<f64> {
 /// B re-scaled so that the DC velocity gain `B(1) / Π(1 − zᵢ)` over the mode's poles is kept.
 /// `None` when the ARX has no mode besides the integrator (then a mass change does not show in it).
 pub fn heavier(arx: &Arx, mu: f64, ts: f64) -> Option<Arx> {
-    let m = find(arx, ts)?;
     if mu == 1.0 {
-        return Some(arx.clone());
+        return find(arx, ts).map(|_| arx.clone());
     }
-    let moved_s: Vec<C> = match m.continuous_poles(ts).as_slice() {
-        [s1, s2] => {
-            let c1 = -(s1 + s2).re / mu;
-            let c0 = (s1 * s2).re / mu;
+    Some(ModeShift::new(arx, ts)?.arx(mu, 1.0))
+}
+
+/// An ARX whose mode is moved many times (a drifting supply re-tunes its air spring at every
+/// sample): the roots are found once, each moved ARX is then a polynomial product.
+pub struct ModeShift {
+    arx: Arx,
+    ts: f64,
+    mode: Mode,
+    /// The mode's monic continuous coefficients (c₁, c₀) for a pole pair; (0, −s) for one pole.
+    c: (f64, f64),
+    /// `Π(1 − zᵢ)` over the mode's poles.
+    dc: f64,
+}
+
+impl ModeShift {
+    /// `None` when the ARX has no mode besides the integrator, or its mode has no DC gain.
+    pub fn new(arx: &Arx, ts: f64) -> Option<Self> {
+        let mode = find(arx, ts)?;
+        let poles = mode.continuous_poles(ts);
+        let c = match poles.as_slice() {
+            [s1, s2] => (-(s1 + s2).re, (s1 * s2).re),
+            [s1] => (0.0, -s1.re),
+            _ => unreachable!("a mode has one or two poles"),
+        };
+        let old: Vec<C> = mode.chosen.iter().map(|&i| mode.roots[i]).collect();
+        let dc = dc_factor(&old);
+        if dc.abs() < 1e-12 {
+            return None;
+        }
+        Some(ModeShift { arx: arx.clone(), ts, mode, c, dc })
+    }
+
+    /// The ARX with its moving mass × `mass` and its spring stiffness × `stiffness` (both > 0):
+    /// `m s² + c s + k` becomes `c₁/mass`, `c₀·stiffness/mass`. A first-order velocity lag has no
+    /// spring: its time constant follows the mass alone. The DC velocity gain is kept.
+    pub fn arx(&self, mass: f64, stiffness: f64) -> Arx {
+        let moved_s: Vec<C> = if self.mode.chosen.len() == 2 {
+            let c1 = self.c.0 / mass;
+            let c0 = self.c.1 * stiffness / mass;
             let d = C::new(c1 * c1 - 4.0 * c0, 0.0).sqrt();
             vec![(-c1 + d) / 2.0, (-c1 - d) / 2.0]
+        } else {
+            vec![C::new(-self.c.1 / mass, 0.0)]
+        };
+        let moved: Vec<C> = moved_s.iter().map(|s| (s * self.ts).exp()).collect();
+        let mut roots = self.mode.roots.clone();
+        for (&i, &z) in self.mode.chosen.iter().zip(&moved) {
+            roots[i] = z;
         }
-        [s1] => vec![C::new(s1.re / mu, 0.0)],
-        _ => unreachable!("a mode has one or two poles"),
-    };
-    let moved: Vec<C> = moved_s.iter().map(|s| (s * ts).exp()).collect();
-    let old: Vec<C> = m.chosen.iter().map(|&i| m.roots[i]).collect();
-    let dc = |z: &[C]| z.iter().fold(C::new(1.0, 0.0), |acc, z| acc * (1.0 - z)).re;
-    let before = dc(&old);
-    if before.abs() < 1e-12 {
-        return None;
+        let a = poly::from_roots(&roots)[1..].to_vec();
+        let scale = dc_factor(&moved) / self.dc;
+        let b = self.arx.b.iter().map(|b| b * scale).collect();
+        Arx { a, b, nk: self.arx.nk }
     }
-    let after = dc(&moved);
-    let mut roots = m.roots.clone();
-    for (&i, &z) in m.chosen.iter().zip(&moved) {
-        roots[i] = z;
-    }
-    let a = poly::from_roots(&roots)[1..].to_vec();
-    let b = arx.b.iter().map(|b| b * after / before).collect();
-    Some(Arx { a, b, nk: arx.nk })
+}
+
+fn dc_factor(z: &[C]) -> f64 {
+    z.iter().fold(C::new(1.0, 0.0), |acc, z| acc * (1.0 - z)).re
 }
 
 #[cfg(test)]
@@ -160,6 +193,24 @@ mod tests {
         assert_relative_eq!(h.a[1], p2, max_relative = 1e-9);
         // DC velocity gain b / (1 − p) kept.
         assert_relative_eq!(h.b[0] / (1.0 - p2), 1e-3 / (1.0 - p), max_relative = 1e-9);
+    }
+
+    #[test]
+    fn a_softer_spring_lowers_the_frequency_by_the_square_root_and_keeps_the_damping_term() {
+        let (w, zeta) = (50.0, 0.4);
+        let arx = resonant(w, zeta);
+        let soft = ModeShift::new(&arx, TS).unwrap().arx(1.0, 0.64);
+        // m s² + c s + k·0.64: ω × 0.8, c/m = 2ζω unchanged, so ζ × 1/0.8.
+        let r = poly::roots(&soft.a_poly()).unwrap();
+        let pair: Vec<C> = r.iter().filter(|z| z.im.abs() > 1e-9).map(|z| continuous(*z, TS)).collect();
+        assert_eq!(pair.len(), 2, "{r:?}");
+        assert_relative_eq!((pair[0] * pair[1]).re.sqrt(), 0.8 * w, max_relative = 1e-9);
+        assert_relative_eq!(-(pair[0] + pair[1]).re, 2.0 * zeta * w, max_relative = 1e-9);
+        // Stiffness 1 and mass 1 give the ARX back.
+        let same = ModeShift::new(&arx, TS).unwrap().arx(1.0, 1.0);
+        for (a, b) in same.a.iter().zip(&arx.a).chain(same.b.iter().zip(&arx.b)) {
+            assert_relative_eq!(a, b, max_relative = 1e-9);
+        }
     }
 
     #[test]

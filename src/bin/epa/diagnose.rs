@@ -35,7 +35,7 @@ pub struct Args {
     /// Long (fitting and judging) prediction horizon, s.
     #[arg(long, default_value_t = 0.5)]
     horizon: f64,
-    /// Supply pressure in Pa, if known: reports a gain drift also in Pa/s.
+    /// Supply pressure in Pa at the recording's start, if known: reports a supply drift also in Pa/s.
     #[arg(long)]
     supply_pressure: Option<f64>,
     /// Allow re-fitting the ARX by least squares with each candidate (when the re-fitted plain
