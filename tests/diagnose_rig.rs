@@ -246,17 +246,31 @@ fn supply_pressure_sets_the_identified_air_spring() {
 /// recorded step test's start (after the 9 s warm-up) to 285 kPa at its end. The truth in the
 /// candidate's terms is the rate relative to the supply at the start, −7000/537 000 = −1.30 %/s;
 /// asserted ±15 % (the candidate takes the start as the model's own supply, the model was
-/// identified at 600 kPa). Named on 3 of seeds 1–6 at −1.32…−1.39 %/s; the other three are read as
+/// identified at 600 kPa). Given the start supply, the diagnosis reports it in Pa/s too (asserted
+/// against −7000 ± 15 %). Named on 3 of seeds 1–6 at −1.32…−1.39 %/s (−7070…−7460 Pa/s); the other three are read as
 /// a valve saturation (twice: the sagging supply starves the large commands) or a dead time, which
 /// this test does not forbid — a weaker claim than the other rig proofs'. At −5 kPa/s it is named on
 /// 1 of 6 (README).
 #[test]
 fn rich_model_supply_pressure_drift_is_named_and_measured() {
     let cfg = pipe::rig_config();
-    let truth = -7000.0 / (cfg.supply_pa - 7000.0 * pipe::RICH_WARMUP_S);
-    let seeds = [1, 2, 3, 4, 5, 6];
+    let rate_pa_s = -7000.0;
+    let start_pa = cfg.supply_pa + rate_pa_s * pipe::RICH_WARMUP_S;
+    let truth = rate_pa_s / start_pa;
+    let mut effects = Effects::none();
+    effects.parse_assignment(&format!("supply_pressure_drift={rate_pa_s}")).unwrap();
+    let pipeline = pipe::Pipeline::rich(&cfg);
+    // The user gives the supply read at the recording's start: the drift is also reported in Pa/s.
+    let opts = |seed| epa::diagnose::Options { seed, supply_pressure_pa: Some(start_pa), ..Default::default() };
+    let runs: Vec<(u64, epa::diagnose::Diagnosis)> = [1, 2, 3, 4, 5, 6]
+        .par_iter()
+        .map(|&seed| {
+            let case = pipe::record_with(&cfg, &effects, seed, &pipeline);
+            (seed, epa::diagnose::diagnose(&case.model, &case.steps, &opts(seed), &|_| {}).unwrap().diagnosis)
+        })
+        .collect();
     let mut named = 0;
-    for (seed, d) in diagnose_each_seed_with(&cfg, &pipe::Pipeline::rich(&cfg), &seeds, Some("supply_pressure_drift=-7000")) {
+    for (seed, d) in runs {
         let Some(top) = d.findings.first() else {
             eprintln!("supply drift seed {seed}: no finding");
             continue;
@@ -266,9 +280,11 @@ fn rich_model_supply_pressure_drift_is_named_and_measured() {
             continue;
         }
         let rate = top.parameters.iter().find(|p| p.name == "pressure_rate_per_s").map_or(f64::NAN, |p| p.value);
+        let pa_s = top.derived.iter().find(|p| p.name == "supply_pressure_rate_pa_s").map_or(f64::NAN, |p| p.value);
         let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
-        eprintln!("supply drift seed {seed}: {rate:.5} /s (truth {truth:.5}); 0.5 s RMS {before:.4} → {after:.4} m");
+        eprintln!("supply drift seed {seed}: {rate:.5} /s = {pa_s:.0} Pa/s (truth {truth:.5}, {rate_pa_s}); 0.5 s RMS {before:.4} → {after:.4} m");
         assert!((rate - truth).abs() <= 0.15 * truth.abs(), "seed {seed}: rate {rate:.5} /s, truth {truth:.5} ± 15 %");
+        assert!((pa_s - rate_pa_s).abs() <= 0.15 * rate_pa_s.abs(), "seed {seed}: {pa_s:.0} Pa/s, truth {rate_pa_s} ± 15 %");
         assert!(after < before, "seed {seed}: held-out fit did not improve ({before} → {after})");
         named += 1;
     }

@@ -1,0 +1,78 @@
+//! Why backlash stays hidden on the rig: what the play does to the sensed load, and how much a
+//! model that knew the play exactly could gain. The closed-loop step test of the richer pipeline
+//! (`tests/diagnose_support/rig.rs`) on the rig with `backlash = W`, recording the rig's true gap
+//! (load − piston). Then the plain model's 0.5 s-ahead RMS (`epa simulate --horizon 50`) on the
+//! measured load and on the piston itself: if the piston were as predictable as the clean rig, a
+//! play candidate (piston model + gap) could win back the difference. `W_M = 0` gives the clean rig.
+//! Backs README's "Not yet on the rig".
+//!
+//! `cargo run --release --example play_trace -- [SEED] [W_M]`
+#[path = "../tests/diagnose_support/rig.rs"]
+#[allow(dead_code)]
+mod pipe;
+
+use epa::control::Controller;
+use epa::model::augmented::AugmentedModel;
+use epa::model::Plant;
+use epa::rig::{Effects, Rig};
+
+const K: usize = 50;
+const SKIP: usize = 100;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let seed: u64 = args.first().map_or(1, |s| s.parse().expect("SEED: an integer"));
+    let w: f64 = args.get(1).map_or(0.006, |s| s.parse().expect("W_M: the play in m"));
+    let cfg = pipe::rig_config();
+    let pipeline = pipe::Pipeline::rich(&cfg);
+    let model = pipe::record_with(&cfg, &Effects::none(), seed, &pipeline).model.hammerstein();
+    let ts = cfg.ts;
+    let mut ctrl = Controller::new(&model, &pipeline.step_controller, ts).expect("controller");
+    let r = pipe::steps_sized(seed, ts, pipe::STEPS_S + pipeline.warmup_s, 2.0, pipeline.step_range_m);
+    let mut rig = Rig::new(&cfg, &Effects { backlash: (w > 0.0).then_some(w), ..Effects::none() }, seed + 1000).expect("rig");
+    rig.set_position(r[0]).expect("start position");
+    let (mut u, mut y, mut piston, mut gap, mut v) = (vec![], vec![], vec![], vec![], vec![]);
+    for &rk in &r {
+        let (yk, s) = (rig.output(), rig.state());
+        let uk = ctrl.step(rk, yk);
+        u.push(uk);
+        y.push(yk);
+        piston.push(s.x);
+        gap.push(s.x_load - s.x);
+        v.push(s.v);
+        rig.step(uk);
+    }
+    let k0 = (pipeline.warmup_s / ts).round() as usize;
+    let (u, y, piston, gap, v) = (&u[k0..], &y[k0..], &piston[k0..], &gap[k0..], &v[k0..]);
+    let n = y.len();
+    let h = 0.5 * w;
+    let share = |f: &dyn Fn(f64) -> bool| 100.0 * gap.iter().filter(|&&g| f(g)).count() as f64 / n as f64;
+    println!(
+        "seed {seed}, play {:.1} mm: the load rests on the front face {:.0} % of the time, on the back face {:.0} %, \
+         inside the gap {:.0} %",
+        1e3 * w,
+        share(&|g| g > h - 1e-5),
+        share(&|g| g < -h + 1e-5),
+        share(&|g| g.abs() <= h - 1e-5)
+    );
+    // While the piston accelerates or brakes hard, which face carries the load?
+    let (mut hard, mut braked_by_the_far_face) = (0, 0);
+    for k in 1..n {
+        let a = (v[k] - v[k - 1]) / ts;
+        if a.abs() > 1.0 && gap[k].abs() > h - 1e-5 {
+            hard += 1;
+            braked_by_the_far_face += usize::from(gap[k].signum() == -a.signum());
+        }
+    }
+    println!(
+        "in contact at |piston acceleration| > 1 m/s²: the load sits on the face that pushes it along the \
+         acceleration {:.0} % of the time ({hard} samples)",
+        100.0 * braked_by_the_far_face as f64 / hard.max(1) as f64
+    );
+    let plain = AugmentedModel { base: model, ts, effects: vec![] };
+    let rms = |target: &[f64]| {
+        let p = plain.predict(u, target, K);
+        1e3 * ((SKIP..n).map(|k| (target[k] - p[k]).powi(2)).sum::<f64>() / (n - SKIP) as f64).sqrt()
+    };
+    println!("plain model, 0.5 s-ahead RMS: the measured load {:.2} mm, the piston {:.2} mm", rms(y), rms(piston));
+}
