@@ -168,8 +168,8 @@ fn supply_pressure_drift_scales_the_gain_by_its_power_of_the_supply() {
 #[test]
 fn supply_pressure_drift_softens_the_air_spring_as_the_supply_falls() {
     // Integrator × an air spring at 40 rad/s; the supply falls to 64 % of its start over 36 s, so
-    // the spring ends at 0.8 × 40 = 32 rad/s. Reference: the ringing period of the velocity after a
-    // short pulse, early and late, from its zero crossings.
+    // the spring ends near 0.8 × 40 = 32 rad/s. Reference: the ringing period of the velocity after
+    // a short pulse, early and late, from its zero crossings.
     let w = 40.0;
     let zeta = 0.05;
     let s = nalgebra::Complex::new(-zeta * w, w * (1.0f64 - zeta * zeta).sqrt());
@@ -189,10 +189,17 @@ fn supply_pressure_drift_softens_the_air_spring_as_the_supply_falls() {
             (n0 + 2..n0 + 150).filter(|&i| (v[i] - base).signum() != (v[i - 1] - base).signum()).collect();
         2.0 * (crossings[crossings.len() - 1] - crossings[0]) as f64 * TS / (crossings.len() - 1) as f64
     };
-    let early = 2.0 * std::f64::consts::PI / period_at(0.0);
-    let late = 2.0 * std::f64::consts::PI / period_at(35.0);
-    assert!((early - w).abs() < 0.05 * w, "early ringing at {early:.1} rad/s, expected {w}");
-    assert!((late - 0.8 * w).abs() < 0.05 * w, "late ringing at {late:.1} rad/s, expected {}", 0.8 * w);
+    // The damped frequency √(ω² − (c₁/2)²) with ω = 40 √(p/p0) at the window's middle (0.75 s
+    // after the pulse) and c₁ = 2ζ·40 kept: 39.8 rad/s early, 32.0 rad/s late.
+    let expected = |t0: f64| {
+        let wt = w * (1.0 + rate * (t0 + 0.75)).sqrt();
+        (wt * wt - (zeta * w).powi(2)).sqrt()
+    };
+    for t0 in [0.0, 35.0] {
+        let ringing = 2.0 * std::f64::consts::PI / period_at(t0);
+        let e = expected(t0);
+        assert!((ringing - e).abs() < 0.02 * e, "ringing at {ringing:.2} rad/s from {t0} s, expected {e:.2} ± 2 %");
+    }
 }
 
 #[test]

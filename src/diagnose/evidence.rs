@@ -169,8 +169,9 @@ pub fn explain(i: &Inputs) -> Explained {
                 derived.push(param("supply_pressure_rate_pa_s", rate * ps, "Pa/s"));
                 pa = format!("; from the given supply of {:.0} kPa that is about {:.0} Pa/s", ps / 1e3, rate * ps);
             }
+            // The drift's own softening (a load change found with it is not included).
             let air = spring.map_or(String::new(), |w| {
-                let end = (1.0 + change).max(0.0).sqrt() * w;
+                let end = crate::model::augmented::supply_ratio(rate, duration).sqrt() * w;
                 numbers.insert("spring_frequency_start_rad_s".into(), json!(w));
                 numbers.insert("spring_frequency_end_rad_s".into(), json!(end));
                 format!(", its air spring from {w:.0} to {end:.0} rad/s")

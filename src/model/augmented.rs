@@ -50,10 +50,11 @@ pub enum Effect {
     /// Play of total width `play_m` between the piston and the measured position.
     Backlash { play_m: f64 },
     /// The supply pressure drifts linearly, `p(t) = p(0) · (1 + pressure_rate_per_s · t)`, from the
-    /// model's own at the first sample. The chamber pressures follow it, and with them the air
-    /// spring's stiffness (the mode's `c₀` × p(t)/p(0), so ω ∝ √p); the velocity gain follows only
-    /// weakly, × (p(t)/p(0))^[`SUPPLY_GAIN_EXPONENT`], since the valve meters flow per chamber
-    /// pressure.
+    /// model's own at the first sample (held within [`SUPPLY_RANGE`]). The chamber pressures follow
+    /// it, and with them the air spring's stiffness (the mode's `c₀` × p(t)/p(0) in 0.5 % steps, so
+    /// ω ∝ √p; a first-order velocity lag has no spring and keeps its mode); the velocity gain
+    /// follows only weakly, × (p(t)/p(0))^[`SUPPLY_GAIN_EXPONENT`], since the valve meters flow per
+    /// chamber pressure.
     SupplyPressureDrift { pressure_rate_per_s: f64 },
     /// From `at_s` on, the moving mass is × `mass_factor`: the ARX's mode between flow and velocity
     /// (the air spring) slows, the velocity gain stays (see [`super::mode`]).
@@ -402,8 +403,8 @@ struct Friction {
 
 /// Steps of the drifting spring stiffness between two pre-computed ARXs (ln units: 0.5 %).
 const STIFFNESS_STEP: f64 = 0.005;
-/// The supply ratio a drift is held within (a supply at a fifth, or five times, its start).
-const SUPPLY_RANGE: (f64, f64) = (0.2, 5.0);
+/// The supply ratio p(t)/p(0) a drift is held within (a supply at a fifth, or five times, its start).
+pub const SUPPLY_RANGE: (f64, f64) = (0.2, 5.0);
 
 /// How the velocity gain follows the supply pressure, gain ∝ p^exponent. A flow-metering valve
 /// sets the velocity by volume flow, which hardly depends on the pressure level (choked flow is
@@ -413,14 +414,15 @@ const SUPPLY_RANGE: (f64, f64) = (0.2, 5.0);
 pub const SUPPLY_GAIN_EXPONENT: f64 = 0.25;
 
 /// p(t)/p(0) of a supply drifting at `rate` (1/s), held within [`SUPPLY_RANGE`].
-fn supply_ratio(rate: f64, t: f64) -> f64 {
+pub fn supply_ratio(rate: f64, t: f64) -> f64 {
     (1.0 + rate * t).clamp(SUPPLY_RANGE.0, SUPPLY_RANGE.1)
 }
 
 /// The ARX in force at each sample when the mechanics change along the recording: a heavier mass
 /// from `load_at` on (load_change), and the air spring's stiffness following the supply pressure,
-/// `1 + rate·t` (supply_pressure_drift), quantised to [`STIFFNESS_STEP`] so that a few dozen
-/// ARXs, computed once, serve a whole recording.
+/// `1 + rate·t` (supply_pressure_drift), quantised to [`STIFFNESS_STEP`] so that ARXs computed
+/// once serve a whole recording (140 for the largest drift the diagnosis fits, at most 323 per mass
+/// for an open-ended simulation). Without a change the ARX is the model's own, bit for bit.
 struct ArxSchedule {
     load_at: f64,
     rate: f64,
@@ -442,7 +444,9 @@ impl ArxSchedule {
         let end = samples as f64 * ts;
         let (k_lo, k_hi) = (k(0.0).min(k(end)), k(0.0).max(k(end)));
         let levels = |mass: f64| -> Vec<super::Arx> {
-            (k_lo..=k_hi).map(|i| shift.arx(mass, (i as f64 * STIFFNESS_STEP).exp())).collect()
+            (k_lo..=k_hi)
+                .map(|i| if i == 0 && mass == 1.0 { arx.clone() } else { shift.arx(mass, (i as f64 * STIFFNESS_STEP).exp()) })
+                .collect()
         };
         let (load_at, mass) = load.unwrap_or((f64::INFINITY, 1.0));
         let after = if load.is_some() { levels(mass) } else { vec![] };
@@ -636,14 +640,14 @@ impl Chain {
         if self.asym != 0.0 {
             d *= if d > 0.0 { 1.0 + self.asym } else { 1.0 - self.asym };
         }
+        if self.supply_rate != 0.0 {
+            d *= supply_ratio(self.supply_rate, tau).powf(SUPPLY_GAIN_EXPONENT);
+        }
         if let Some(q) = &self.air {
             let a = &mut s.air;
             let out = q.b0 * (d + 2.0 * a[0] + a[1]) - q.a1 * a[2] - q.a2 * a[3];
             *a = [d, a[0], out, a[2]];
             d = out;
-        }
-        if self.supply_rate != 0.0 {
-            d *= supply_ratio(self.supply_rate, tau).powf(SUPPLY_GAIN_EXPONENT);
         }
         super::push_front(&mut s.ud, d);
         let arx = match &self.arx_schedule {

@@ -1,9 +1,11 @@
-//! The ARX's mechanical mode, and what a heavier moving mass does to it (the `load_change` effect).
+//! The ARX's mechanical mode, and what a heavier moving mass (the `load_change` effect) or a softer
+//! air spring (the `supply_pressure_drift` effect) does to it.
 //!
 //! In a pneumatic cylinder the valve's flow sets the piston velocity, so a heavier load hardly
 //! changes the velocity gain: it slows the mode between flow and velocity. For the air spring,
 //! `m s² + c s + k`, mass × μ divides both lower coefficients of the monic `s² + c₁ s + c₀` by μ; a
-//! first-order velocity lag `m s + c` has its time constant × μ. The DC velocity gain stays.
+//! first-order velocity lag `m s + c` has its time constant × μ. Stiffness × κ (the chamber
+//! pressures following the supply) multiplies c₀ alone. The DC velocity gain stays.
 //!
 //! The mode is read off the ARX's poles besides the integrator (the pole nearest z = 1): the
 //! slowest complex pair if there is one (a resonance is the air spring), otherwise the two slowest
@@ -206,6 +208,17 @@ mod tests {
         assert_eq!(pair.len(), 2, "{r:?}");
         assert_relative_eq!((pair[0] * pair[1]).re.sqrt(), 0.8 * w, max_relative = 1e-9);
         assert_relative_eq!(-(pair[0] + pair[1]).re, 2.0 * zeta * w, max_relative = 1e-9);
+        // The DC velocity gain B(1)/Π(1 − zᵢ) over the non-integrator poles is kept, for a softer
+        // spring and for a heavier mass on a softer spring alike.
+        let dc = |a: &Arx| {
+            let r = poly::roots(&a.a_poly()).unwrap();
+            let rest: C = r.iter().filter(|z| (*z - C::new(1.0, 0.0)).norm() > 1e-6).fold(C::new(1.0, 0.0), |p, z| p * (1.0 - z));
+            a.b.iter().sum::<f64>() / rest.re
+        };
+        let shift = ModeShift::new(&arx, TS).unwrap();
+        for (mass, k) in [(1.0, 0.64), (2.5, 0.5), (0.5, 1.7)] {
+            assert_relative_eq!(dc(&shift.arx(mass, k)), dc(&arx), max_relative = 1e-9);
+        }
         // Stiffness 1 and mass 1 give the ARX back.
         let same = ModeShift::new(&arx, TS).unwrap().arx(1.0, 1.0);
         for (a, b) in same.a.iter().zip(&arx.a).chain(same.b.iter().zip(&arx.b)) {
