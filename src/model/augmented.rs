@@ -440,6 +440,10 @@ impl ArxSchedule {
             return None;
         }
         let shift = super::mode::ModeShift::new(arx, ts)?;
+        if load.is_none() && !shift.has_spring() {
+            // A drift without a spring to soften leaves the ARX as it is.
+            return None;
+        }
         let k = |t: f64| Self::index(rate, t);
         let end = samples as f64 * ts;
         let (k_lo, k_hi) = (k(0.0).min(k(end)), k(0.0).max(k(end)));

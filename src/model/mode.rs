@@ -123,11 +123,16 @@ impl ModeShift {
         Some(ModeShift { arx: arx.clone(), ts, mode, c, dc })
     }
 
+    /// Whether the mode is a pole pair (an air spring), so that a stiffness change moves it.
+    pub fn has_spring(&self) -> bool {
+        self.mode.chosen.len() == 2
+    }
+
     /// The ARX with its moving mass × `mass` and its spring stiffness × `stiffness` (both > 0):
     /// `m s² + c s + k` becomes `c₁/mass`, `c₀·stiffness/mass`. A first-order velocity lag has no
     /// spring: its time constant follows the mass alone. The DC velocity gain is kept.
     pub fn arx(&self, mass: f64, stiffness: f64) -> Arx {
-        let moved_s: Vec<C> = if self.mode.chosen.len() == 2 {
+        let moved_s: Vec<C> = if self.has_spring() {
             let c1 = self.c.0 / mass;
             let c0 = self.c.1 * stiffness / mass;
             let d = C::new(c1 * c1 - 4.0 * c0, 0.0).sqrt();
@@ -166,6 +171,14 @@ mod tests {
         Arx::new(a[1..].to_vec(), vec![1e-4, 2e-4], 1).unwrap()
     }
 
+    /// The DC velocity gain `B(1) / Π(1 − zᵢ)` over the poles besides the integrator, from the
+    /// ARX's own roots (independent of how a moved ARX was built).
+    fn dc(a: &Arx) -> f64 {
+        let r = poly::roots(&a.a_poly()).unwrap();
+        let rest: C = r.iter().filter(|z| (*z - C::new(1.0, 0.0)).norm() > 1e-6).fold(C::new(1.0, 0.0), |p, z| p * (1.0 - z));
+        a.b.iter().sum::<f64>() / rest.re
+    }
+
     #[test]
     fn a_heavier_mass_lowers_the_air_spring_frequency_by_the_square_root() {
         let arx = resonant(60.0, 0.3);
@@ -173,11 +186,6 @@ mod tests {
         let h = heavier(&arx, 4.0, TS).unwrap();
         // k/m falls by 4: ω halves; c/m falls by 4: ζ = c/(2√(km)) halves too.
         assert_relative_eq!(mode_frequency(&h, TS).unwrap(), 30.0, max_relative = 1e-9);
-        let dc = |a: &Arx| {
-            let r = poly::roots(&a.a_poly()).unwrap();
-            let rest: C = r.iter().filter(|z| (*z - C::new(1.0, 0.0)).norm() > 1e-6).fold(C::new(1.0, 0.0), |p, z| p * (1.0 - z));
-            a.b.iter().sum::<f64>() / rest.re
-        };
         assert_relative_eq!(dc(&h), dc(&arx), max_relative = 1e-9);
         // The integrator stays.
         let r = poly::roots(&h.a_poly()).unwrap();
@@ -210,11 +218,6 @@ mod tests {
         assert_relative_eq!(-(pair[0] + pair[1]).re, 2.0 * zeta * w, max_relative = 1e-9);
         // The DC velocity gain B(1)/Π(1 − zᵢ) over the non-integrator poles is kept, for a softer
         // spring and for a heavier mass on a softer spring alike.
-        let dc = |a: &Arx| {
-            let r = poly::roots(&a.a_poly()).unwrap();
-            let rest: C = r.iter().filter(|z| (*z - C::new(1.0, 0.0)).norm() > 1e-6).fold(C::new(1.0, 0.0), |p, z| p * (1.0 - z));
-            a.b.iter().sum::<f64>() / rest.re
-        };
         let shift = ModeShift::new(&arx, TS).unwrap();
         for (mass, k) in [(1.0, 0.64), (2.5, 0.5), (0.5, 1.7)] {
             assert_relative_eq!(dc(&shift.arx(mass, k)), dc(&arx), max_relative = 1e-9);
