@@ -203,6 +203,41 @@ fn supply_pressure_drift_softens_the_air_spring_as_the_supply_falls() {
 }
 
 #[test]
+fn air_compressibility_moves_a_model_s_own_air_spring() {
+    // Integrator × an air spring at 40 rad/s, ζ = 0.05. The effect puts the spring at 25 rad/s with
+    // ζ = 0.08 (not a second one in series): the velocity after a short pulse rings at the damped
+    // frequency 25·√(1 − 0.08²) (zero crossings, ±2 %), decays at ζωn = 2/s (envelope over ten
+    // periods, ±5 %), and the steady velocity under a constant command is the model's own.
+    let (w, zeta) = (40.0, 0.05);
+    let s = nalgebra::Complex::new(-zeta * w, w * (1.0f64 - zeta * zeta).sqrt());
+    let z = (s * TS).exp();
+    let a_poly = epa::control::poly::from_roots(&[nalgebra::Complex::new(1.0, 0.0), z, z.conj()]);
+    let base = Hammerstein::new(DeadZone::identity(), Arx::new(a_poly[1..].to_vec(), vec![1e-3], 1).unwrap()).unwrap();
+    let (wn, zn) = (25.0, 0.08);
+    let m = aug(base.clone(), vec![Effect::AirCompressibility { wn_rad_s: wn, zeta: zn }]);
+    let mut u = vec![0.0; 800];
+    u[0] = 1.0;
+    let y = m.simulate(&u, 0.0);
+    let v: Vec<f64> = y.windows(2).map(|p| p[1] - p[0]).collect();
+    let base_v = v[790];
+    let crossings: Vec<usize> = (2..700).filter(|&i| (v[i] - base_v).signum() != (v[i - 1] - base_v).signum()).collect();
+    let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) as f64 * TS / (crossings.len() - 1) as f64;
+    let wd = wn * (1.0f64 - zn * zn).sqrt();
+    let ringing = 2.0 * std::f64::consts::PI / period;
+    assert!((ringing - wd).abs() < 0.02 * wd, "rings at {ringing:.2} rad/s, expected {wd:.2} ± 2 %");
+    // Envelope: the largest swing in the first and the eleventh period.
+    let p = (2.0 * std::f64::consts::PI / wd / TS).round() as usize;
+    let swing = |from: usize| v[from..from + p].iter().fold(0.0f64, |a, x| a.max((x - base_v).abs()));
+    let decay = (swing(5) / swing(5 + 10 * p)).ln() / (10.0 * p as f64 * TS);
+    assert!((decay - zn * wn).abs() < 0.05 * zn * wn, "decays at {decay:.3} /s, expected {:.3} ± 5 %", zn * wn);
+    let steady = |m: &AugmentedModel| {
+        let y = m.simulate(&[1.0; 1500], 0.0);
+        y[1499] - y[1498]
+    };
+    assert_relative_eq!(steady(&m), steady(&aug(base, vec![])), max_relative = 1e-6);
+}
+
+#[test]
 fn load_change_slows_the_velocity_lag_and_keeps_the_gain() {
     // Integrator × a first-order velocity lag τ = 50 ms; from 1 s on the mass is ×2, so τ = 100 ms
     // (m dv/dt + c v = force). Analytic reference: the velocity's exact ZOH step response.

@@ -10,8 +10,9 @@
 //! has two effects at once (dead time + direction asymmetry). Valve saturation is proven with the
 //! richer model (`pipe::Pipeline::rich`, fifth-order ARX and a step-test warm-up), whose clean
 //! rig and dead-time proof are checked as well, and so are Coulomb friction, a load change (a
-//! heavier moving mass) and a supply-pressure drift; the last two are told apart less well than
-//! the rest, so their tests allow what they are taken for (stated at each test).
+//! heavier moving mass), a supply-pressure drift and extra dead volume (air compressibility); the
+//! last three are told apart less well than the rest, so their tests allow what they are taken for
+//! (stated at each test).
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
@@ -248,8 +249,9 @@ fn supply_pressure_sets_the_identified_air_spring() {
 /// asserted ±15 % (the candidate takes the start as the model's own supply, the model was
 /// identified at 600 kPa). Given the start supply, the diagnosis reports it in Pa/s too (asserted
 /// against −7000 ± 15 %). Named on 3 of seeds 1–6 at −1.32…−1.39 %/s (−7070…−7460 Pa/s); the other three are read as
-/// a valve saturation (twice: the sagging supply starves the large commands) or a dead time, which
-/// this test does not forbid — a weaker claim than the other rig proofs'. At −5 kPa/s it is named on
+/// a valve saturation (twice: the sagging supply starves the large commands) or a softer air spring
+/// throughout (`air_compressibility`: 537 kPa at the start is already softer than the model's),
+/// which this test does not forbid — a weaker claim than the other rig proofs'. At −5 kPa/s it is named on
 /// 1 of 6 (README).
 #[test]
 fn rich_model_supply_pressure_drift_is_named_and_measured() {
@@ -289,6 +291,55 @@ fn rich_model_supply_pressure_drift_is_named_and_measured() {
         named += 1;
     }
     assert!(named >= 3, "supply drift: named on {named} of 6 seeds, expected at least 3");
+}
+
+/// 0.3 L more dead volume on each chamber (longer or wider tubing; a chamber holds about 0.31 L at
+/// mid-stroke): a softer air spring. The truth is the spring the rig shows when identified with
+/// that volume (same seed, the richer pipeline on the healthy excitation): about 17 rad/s against
+/// 26–27 rad/s without it (the mid-stroke stiffness, `air_spring_n_per_m`, gives ×0.71 in
+/// frequency). The diagnosis fits the model's spring at 15.2–16.3 rad/s on seeds 2–6 of 1–6,
+/// asserted ±15 % of that truth; seed 1 reads the extra lag as a 37 ms dead time, which the test
+/// allows (and only that). At 0.2 L it is named on 2 of 6 (README).
+#[test]
+fn rich_model_air_compressibility_is_named_and_measured() {
+    use epa::ident::{identify, record_closed_loop, Excitation, PositionHold};
+    use epa::model::mode::spring_frequency;
+    let cfg = pipe::rig_config();
+    let pipeline = pipe::Pipeline::rich(&cfg);
+    let extra = 3.0e-4;
+    let effects = Effects { air_compressibility: Some(extra), ..Effects::none() };
+    let identified_spring = |seed: u64| {
+        let mut rig = epa::rig::Rig::new(&cfg, &effects, seed).unwrap();
+        let hold = PositionHold { u_max: cfg.u_max, y_ref: 0.5 * cfg.stroke_m, ..PositionHold::default() };
+        rig.set_position(hold.y_ref).unwrap();
+        let n = (pipe::IDENT_S / cfg.ts).round() as usize;
+        let rec = record_closed_loop(&mut rig, &Excitation::rich(seed).samples(n, cfg.ts).unwrap(), &hold);
+        let m = identify(&rec, &pipeline.ident).unwrap().model_file("rig");
+        spring_frequency(&m.hammerstein().arx, m.ts).expect("an air spring")
+    };
+    let runs: Vec<(u64, f64, epa::diagnose::Diagnosis)> = [1, 2, 3, 4, 5, 6]
+        .par_iter()
+        .map(|&seed| (seed, identified_spring(seed), pipe::run(&pipe::record_with(&cfg, &effects, seed, &pipeline), seed).diagnosis))
+        .collect();
+    let mut named = 0;
+    for (seed, truth, d) in runs {
+        let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
+        assert!(
+            names.iter().all(|n| *n == "air_compressibility" || *n == "dead_time"),
+            "seed {seed}: findings {names:?}, expected only air_compressibility (or the lag it resembles)"
+        );
+        let Some(top) = d.findings.first().filter(|f| f.effect == "air_compressibility") else {
+            eprintln!("air_compressibility seed {seed}: findings {names:?}");
+            continue;
+        };
+        let wn = top.parameters.iter().find(|p| p.name == "wn_rad_s").map_or(f64::NAN, |p| p.value);
+        let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
+        eprintln!("air_compressibility seed {seed}: spring {wn:.2} rad/s (identified with the volume: {truth:.2}); 0.5 s RMS {before:.4} → {after:.4} m");
+        assert!((wn - truth).abs() <= 0.15 * truth, "seed {seed}: wn = {wn:.2} rad/s, truth {truth:.2} ± 15 %");
+        assert!(after < before, "seed {seed}: held-out fit did not improve ({before} → {after})");
+        named += 1;
+    }
+    assert!(named >= 4, "air_compressibility: named first on {named} of 6 seeds, expected at least 4");
 }
 
 /// The air spring's stiffness at mid-stroke with both chambers at the mean of supply and

@@ -20,6 +20,9 @@ pub struct Context {
     pub noise: f64,
     /// Velocity below which the piston counts as at rest, m/s.
     pub v_rest: f64,
+    /// The model's own air spring, natural frequency (rad/s) and damping ratio; `None` when its
+    /// ARX has none (a first-order velocity lag).
+    pub spring: Option<(f64, f64)>,
 }
 
 impl Context {
@@ -119,11 +122,22 @@ pub fn library(ctx: &Context) -> Vec<Candidate> {
             neutral: vec![0.5 * t, 1.0],
             build: |x, _| Effect::LoadChange { at_s: x[0], mass_factor: x[1] },
         },
-        Candidate {
-            name: "air_compressibility",
-            params: vec![p("wn_rad_s", "rad/s", 2.0 * std::f64::consts::PI * 1.5, wn_hi), p("zeta", "1", 0.05, 1.0)],
-            neutral: vec![wn_hi, 1.0],
-            build: |x, _| Effect::AirCompressibility { wn_rad_s: x[0], zeta: x[1] },
+        match ctx.spring {
+            // A model with an air spring of its own: that spring is softer (more dead volume), down
+            // to a sixth of its stiffness; its damping ratio is kept, as measured on the virtual rig
+            // with extra dead volume (`examples/dead_volume_physics.rs`). One parameter.
+            Some((w0, _)) => Candidate {
+                name: "air_compressibility",
+                params: vec![p("wn_rad_s", "rad/s", 0.4 * w0, w0)],
+                neutral: vec![w0],
+                build: |x, c| Effect::AirCompressibility { wn_rad_s: x[0], zeta: c.spring.map_or(1.0, |s| s.1) },
+            },
+            None => Candidate {
+                name: "air_compressibility",
+                params: vec![p("wn_rad_s", "rad/s", 2.0 * std::f64::consts::PI * 1.5, wn_hi), p("zeta", "1", 0.05, 1.0)],
+                neutral: vec![wn_hi, 1.0],
+                build: |x, _| Effect::AirCompressibility { wn_rad_s: x[0], zeta: x[1] },
+            },
         },
         Candidate {
             name: "end_stop",
@@ -157,12 +171,18 @@ mod tests {
     use crate::model::augmented::EFFECT_NAMES;
 
     fn ctx() -> Context {
-        Context { ts: 0.01, duration: 40.0, u_absmax: 5.0, y_min: 0.0, y_max: 0.2, noise: 5e-5, v_rest: 0.005 }
+        Context { ts: 0.01, duration: 40.0, u_absmax: 5.0, y_min: 0.0, y_max: 0.2, noise: 5e-5, v_rest: 0.005, spring: None }
     }
 
     #[test]
     fn library_covers_the_vocabulary_and_neutral_points_are_inside_bounds() {
-        let c = ctx();
+        for c in [ctx(), Context { spring: Some((26.0, 0.3)), ..ctx() }] {
+            check_library(&c);
+        }
+    }
+
+    fn check_library(c: &Context) {
+        let c = c.clone();
         let lib = library(&c);
         let names: Vec<&str> = lib.iter().map(|k| k.name).collect();
         assert_eq!(names, EFFECT_NAMES.to_vec());

@@ -242,6 +242,23 @@ pub fn explain(i: &Inputs) -> Explained {
             ));
             format!("The model misses a direction asymmetry: the extend/retract gain ratio is about {ratio:.2}.")
         }
+        Effect::AirCompressibility { wn_rad_s, zeta } if p.ctx.spring.is_some() => {
+            let w0 = p.ctx.spring.map_or(wn_rad_s, |s| s.0);
+            let (f, f0) = (wn_rad_s / (2.0 * std::f64::consts::PI), w0 / (2.0 * std::f64::consts::PI));
+            let stiffness = (wn_rad_s / w0).powi(2);
+            derived.push(param("resonance_hz", f, "Hz"));
+            derived.push(param("stiffness_ratio", stiffness, "1"));
+            numbers.insert("model_resonance_hz".into(), json!(f0));
+            text.push(format!(
+                "The air spring between valve flow and piston velocity resonates at {f:.2} Hz instead of the model's \
+                 {f0:.2} Hz (damping ζ = {zeta:.2} kept): its stiffness is × {stiffness:.2}, as more dead volume in the \
+                 chambers or the tubing makes it."
+            ));
+            format!(
+                "The model misses a softer air spring: {f:.2} Hz instead of {f0:.2} Hz (stiffness × {stiffness:.2}; more \
+                 dead volume, e.g. longer tubing)."
+            )
+        }
         Effect::AirCompressibility { wn_rad_s, zeta } => {
             let f = wn_rad_s / (2.0 * std::f64::consts::PI);
             derived.push(param("resonance_hz", f, "Hz"));

@@ -253,6 +253,7 @@ pub fn diagnose(
         y_max,
         noise,
         v_rest: locate::rest_velocity(noise, ts),
+        spring: crate::model::mode::ModeShift::new(&given.base.arx, ts).and_then(|m| m.spring()),
     };
 
     // Split: alternate blocks, every third one held out.

@@ -1,7 +1,7 @@
 //! Physical plausibility beyond the fit: checks that a fitted effect is the physics it names, not
 //! just a shape that happens to lower the residual (an end stop nothing rests against, an "air
-//! spring" stiffer than the model's own, a load "change" the recording before it agrees with). A
-//! candidate that fails one is rejected with the reason.
+//! spring" stiffer than the model's own or softer in only part of the recording, a load "change"
+//! the recording before it agrees with). A candidate that fails one is rejected with the reason.
 
 use super::select::{Problem, Stage};
 use crate::model::augmented::Effect;
@@ -12,7 +12,9 @@ use crate::model::Hammerstein;
 pub fn implausible(p: &Problem, joint: &Stage, e: &Effect) -> Option<String> {
     match *e {
         Effect::EndStop { y_min_m, y_max_m } => stop_not_touched(p, y_min_m, y_max_m),
-        Effect::AirCompressibility { wn_rad_s, .. } => spring_not_softer(&p.base, p.ts, wn_rad_s),
+        Effect::AirCompressibility { wn_rad_s, .. } => {
+            spring_not_softer(&p.base, p.ts, wn_rad_s).or_else(|| softer_not_throughout(p, joint))
+        }
         Effect::LoadChange { at_s, mass_factor } => not_a_change(p, joint, at_s, mass_factor),
         _ => None,
     }
@@ -87,6 +89,31 @@ fn spring_not_softer(base: &Hammerstein, ts: f64, wn_rad_s: f64) -> Option<Strin
         format!(
             "a softer air spring resonates below the model's own mode ({own:.0} rad/s), not at the fitted \
              {wn_rad_s:.0} rad/s"
+        )
+    })
+}
+
+/// Dead volume is there all along: a softer spring must fit both halves of the recording better
+/// than the model's own. One that helps a half only marks a spring that changed during the
+/// recording — a heavier load from some time on, a supply that sags — not the tubing.
+fn softer_not_throughout(p: &Problem, joint: &Stage) -> Option<String> {
+    let n = p.y.len();
+    let s = p.fit_rows.first().copied().unwrap_or(0).min(p.val_idx.first().copied().unwrap_or(0));
+    let mid = s + (n - s) / 2;
+    let without = Stage {
+        effects: joint.effects.iter().filter(|e| !matches!(e, Effect::AirCompressibility { .. })).cloned().collect(),
+        ..joint.clone()
+    };
+    let (with, own) = (p.stage_model(joint), p.stage_model(&without));
+    let ratio = |idx: Vec<usize>| p.sse(&with, &idx) / p.sse(&own, &idx).max(1e-300);
+    let (first, second) = (ratio((s..mid).collect()), ratio((mid..n).collect()));
+    (first >= 1.0 || second >= 1.0).then(|| {
+        format!(
+            "the softer spring fits only the {} half of the recording better (residual energy {:.0} % / {:.0} % of the \
+             model's own): the spring changed during the recording (a heavier load, a sagging supply), not the tubing",
+            if first < 1.0 { "first" } else { "second" },
+            100.0 * first,
+            100.0 * second
         )
     })
 }

@@ -516,7 +516,7 @@ mod tests {
         truth.arx.b.iter_mut().for_each(|b| *b *= 1.13);
         let truth = AugmentedModel { base: truth, ts: 0.01, effects: vec![Effect::DeadTime { delay_s: 0.02 }] };
         let y: Vec<f64> = truth.simulate(&u, 0.0).iter().enumerate().map(|(i, v)| v + 1e-4 * ((i * 37) % 11) as f64).collect();
-        let ctx = Context { ts: 0.01, duration: 15.0, u_absmax: 4.0, y_min: -0.1, y_max: 0.1, noise: 1e-5, v_rest: 0.003 };
+        let ctx = Context { ts: 0.01, duration: 15.0, u_absmax: 4.0, y_min: -0.1, y_max: 0.1, noise: 1e-5, v_rest: 0.003, spring: None };
         let p = Problem {
             u: &u,
             y: &y,

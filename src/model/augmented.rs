@@ -61,7 +61,10 @@ pub enum Effect {
     LoadChange { at_s: f64, mass_factor: f64 },
     /// Gain for extending (u_d > 0) is `1 + asymmetry`, for retracting `1 − asymmetry`.
     DirectionAsymmetry { asymmetry: f64 },
-    /// The pneumatic spring: a second-order lag (unit static gain) between flow and piston velocity.
+    /// The pneumatic spring resonates at `wn_rad_s` with damping `zeta` (more dead volume in the
+    /// chambers or tubing makes it softer). An ARX with an air spring of its own (a pole pair
+    /// besides the integrator, [`super::mode`]) has that spring moved there, its DC velocity gain
+    /// kept; an ARX without one gets a second-order lag (unit static gain) between flow and velocity.
     AirCompressibility { wn_rad_s: f64, zeta: f64 },
     /// The sensor reading drifts at `rate_m_s` (measured = true + rate · t).
     SensorDrift { rate_m_s: f64 },
@@ -552,6 +555,11 @@ impl Chain {
                 Effect::SupplyPressureDrift { pressure_rate_per_s } => c.supply_rate = pressure_rate_per_s,
                 Effect::LoadChange { at_s, mass_factor } => load = Some((at_s, mass_factor)),
                 Effect::AirCompressibility { wn_rad_s, zeta } => {
+                    if let Some(moved) = super::mode::ModeShift::new(&c.m.arx, ts).and_then(|m| m.with_spring(wn_rad_s, zeta)) {
+                        // The model has an air spring of its own: that one is the softer one.
+                        c.m.arx = moved;
+                        continue;
+                    }
                     // Pre-warped so the resonance sits at wn exactly.
                     let w = 2.0 / ts * (wn_rad_s * ts / 2.0).tan();
                     let k = 2.0 / ts;

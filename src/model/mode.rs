@@ -132,14 +132,36 @@ impl ModeShift {
     /// `m s² + c s + k` becomes `c₁/mass`, `c₀·stiffness/mass`. A first-order velocity lag has no
     /// spring: its time constant follows the mass alone. The DC velocity gain is kept.
     pub fn arx(&self, mass: f64, stiffness: f64) -> Arx {
-        let moved_s: Vec<C> = if self.has_spring() {
-            let c1 = self.c.0 / mass;
-            let c0 = self.c.1 * stiffness / mass;
-            let d = C::new(c1 * c1 - 4.0 * c0, 0.0).sqrt();
-            vec![(-c1 + d) / 2.0, (-c1 - d) / 2.0]
+        if self.has_spring() {
+            self.with_coefficients(self.c.0 / mass, self.c.1 * stiffness / mass)
         } else {
-            vec![C::new(-self.c.1 / mass, 0.0)]
-        };
+            self.with_poles(&[C::new(-self.c.1 / mass, 0.0)])
+        }
+    }
+
+    /// The air spring's natural frequency (rad/s) and damping ratio, `(√c₀, c₁ / 2√c₀)`; `None`
+    /// for a first-order velocity lag.
+    pub fn spring(&self) -> Option<(f64, f64)> {
+        self.has_spring().then(|| {
+            let w = self.c.1.sqrt();
+            (w, self.c.0 / (2.0 * w))
+        })
+    }
+
+    /// The ARX with its air spring moved to natural frequency `wn` (rad/s) and damping ratio
+    /// `zeta` (`s² + 2ζωn s + ωn²`), the DC velocity gain kept. `None` for a first-order lag.
+    pub fn with_spring(&self, wn: f64, zeta: f64) -> Option<Arx> {
+        self.has_spring().then(|| self.with_coefficients(2.0 * zeta * wn, wn * wn))
+    }
+
+    /// The ARX with the mode's monic continuous coefficients `s² + c1 s + c0`.
+    fn with_coefficients(&self, c1: f64, c0: f64) -> Arx {
+        let d = C::new(c1 * c1 - 4.0 * c0, 0.0).sqrt();
+        self.with_poles(&[(-c1 + d) / 2.0, (-c1 - d) / 2.0])
+    }
+
+    /// The ARX with the mode's continuous poles replaced by `moved_s`.
+    fn with_poles(&self, moved_s: &[C]) -> Arx {
         let moved: Vec<C> = moved_s.iter().map(|s| (s * self.ts).exp()).collect();
         let mut roots = self.mode.roots.clone();
         for (&i, &z) in self.mode.chosen.iter().zip(&moved) {
@@ -227,6 +249,28 @@ mod tests {
         for (a, b) in same.a.iter().zip(&arx.a).chain(same.b.iter().zip(&arx.b)) {
             assert_relative_eq!(a, b, max_relative = 1e-9);
         }
+    }
+
+    /// Moving the spring to (ω, ζ) puts the pole pair exactly there, keeps the DC velocity gain,
+    /// and the spring read back from the moved ARX is the one asked for.
+    #[test]
+    fn the_spring_moves_to_the_frequency_and_damping_asked_for() {
+        let arx = resonant(50.0, 0.4);
+        let shift = ModeShift::new(&arx, TS).unwrap();
+        let (w, z) = shift.spring().unwrap();
+        assert_relative_eq!(w, 50.0, max_relative = 1e-9);
+        assert_relative_eq!(z, 0.4, max_relative = 1e-9);
+        let moved = shift.with_spring(30.0, 0.25).unwrap();
+        let r = poly::roots(&moved.a_poly()).unwrap();
+        let s = C::new(-0.25 * 30.0, 30.0 * (1.0f64 - 0.25 * 0.25).sqrt());
+        assert!(r.iter().any(|z| (continuous(*z, TS) - s).norm() < 1e-6 * 30.0), "{r:?}");
+        assert_relative_eq!(dc(&moved), dc(&arx), max_relative = 1e-9);
+        let (w2, z2) = ModeShift::new(&moved, TS).unwrap().spring().unwrap();
+        assert_relative_eq!(w2, 30.0, max_relative = 1e-9);
+        assert_relative_eq!(z2, 0.25, max_relative = 1e-9);
+        let lag = Arx::new(vec![-(1.0 + 0.8), 0.8], vec![1e-3], 1).unwrap();
+        let lag_shift = ModeShift::new(&lag, TS).unwrap();
+        assert!(lag_shift.spring().is_none() && lag_shift.with_spring(30.0, 0.3).is_none());
     }
 
     #[test]
