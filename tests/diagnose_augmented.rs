@@ -204,11 +204,13 @@ fn supply_pressure_drift_softens_the_air_spring_as_the_supply_falls() {
 
 #[test]
 fn air_compressibility_moves_a_model_s_own_air_spring() {
-    // Integrator × an air spring at 40 rad/s, ζ = 0.05. The effect puts the spring at 25 rad/s with
+    // Integrator × an air spring at 40 rad/s, ζ = 0.2. The effect puts the spring at 25 rad/s with
     // ζ = 0.08 (not a second one in series): the velocity after a short pulse rings at the damped
     // frequency 25·√(1 − 0.08²) (zero crossings, ±2 %), decays at ζωn = 2/s (envelope over ten
-    // periods, ±5 %), and the steady velocity under a constant command is the model's own.
-    let (w, zeta) = (40.0, 0.05);
+    // periods, ±5 %; the model's own spring decays at 8/s), the steady velocity under a constant
+    // command is the model's own, and the whole response is that of an ARX built here from the
+    // moved poles, B scaled by Π(1 − z) over the spring's poles new / old.
+    let (w, zeta) = (40.0, 0.2);
     let s = nalgebra::Complex::new(-zeta * w, w * (1.0f64 - zeta * zeta).sqrt());
     let z = (s * TS).exp();
     let a_poly = epa::control::poly::from_roots(&[nalgebra::Complex::new(1.0, 0.0), z, z.conj()]);
@@ -234,7 +236,19 @@ fn air_compressibility_moves_a_model_s_own_air_spring() {
         let y = m.simulate(&[1.0; 1500], 0.0);
         y[1499] - y[1498]
     };
-    assert_relative_eq!(steady(&m), steady(&aug(base, vec![])), max_relative = 1e-6);
+    assert_relative_eq!(steady(&m), steady(&aug(base.clone(), vec![])), max_relative = 1e-6);
+    let s2 = nalgebra::Complex::new(-zn * wn, wn * (1.0f64 - zn * zn).sqrt());
+    let z2 = (s2 * TS).exp();
+    let one = nalgebra::Complex::new(1.0, 0.0);
+    let a2 = epa::control::poly::from_roots(&[one, z2, z2.conj()]);
+    let scale = ((one - z2) * (one - z2.conj())).re / ((one - z) * (one - z.conj())).re;
+    let reference = Hammerstein::new(DeadZone::identity(), Arx::new(a2[1..].to_vec(), vec![1e-3 * scale], 1).unwrap()).unwrap();
+    let u = input(600);
+    assert_all_close(&m.simulate(&u, 0.0), &aug(reference, vec![]).simulate(&u, 0.0), 1e-9);
+    // Beyond a quarter of the sampling frequency the moved spring would leave the right half of
+    // the z-plane (where a load change could no longer find it): refused, by name.
+    let e = AugmentedModel::new(base, TS, vec![Effect::AirCompressibility { wn_rad_s: 200.0, zeta: 0.1 }]).unwrap_err().to_string();
+    assert!(e.contains("air_compressibility") && e.contains("quarter of the sampling frequency"), "{e}");
 }
 
 #[test]

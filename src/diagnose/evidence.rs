@@ -250,7 +250,7 @@ pub fn explain(i: &Inputs) -> Explained {
             derived.push(param("stiffness_ratio", stiffness, "1"));
             numbers.insert("model_resonance_hz".into(), json!(f0));
             text.push(format!(
-                "The air spring between valve flow and piston velocity resonates at {f:.2} Hz instead of the model's \
+                "The air spring between valve flow and piston velocity has its natural frequency at {f:.2} Hz instead of the model's \
                  {f0:.2} Hz (damping ζ = {zeta:.2} kept): its stiffness is × {stiffness:.2}, as more dead volume in the \
                  chambers or the tubing makes it."
             ));

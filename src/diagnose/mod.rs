@@ -283,10 +283,6 @@ pub fn diagnose(
         }
         opts.candidates.iter().map(|s| s.as_str()).collect()
     };
-    let present: Vec<&str> = given.effects.iter().map(Effect::name).collect();
-    let cands: Vec<_> =
-        library(&ctx).into_iter().filter(|c| wanted.contains(&c.name) && !present.contains(&c.name)).collect();
-
     let lag = SMOOTHING_HALF_WIDTH;
     let mut problem = Problem {
         u,
@@ -309,6 +305,14 @@ pub fn diagnose(
         problem.choose_refit();
     }
     let refit = problem.refit;
+    if refit {
+        // The air spring a candidate softens is the one of the model it is fitted on.
+        let refitted = problem.base_for(&problem.initial);
+        problem.ctx.spring = crate::model::mode::ModeShift::new(&refitted.arx, ts).and_then(|m| m.spring());
+    }
+    let present: Vec<&str> = given.effects.iter().map(Effect::name).collect();
+    let cands: Vec<_> =
+        library(&problem.ctx).into_iter().filter(|c| wanted.contains(&c.name) && !present.contains(&c.name)).collect();
 
     // 1. Locate, on the model as given.
     progress("locating the residual");

@@ -13,7 +13,8 @@ pub fn implausible(p: &Problem, joint: &Stage, e: &Effect) -> Option<String> {
     match *e {
         Effect::EndStop { y_min_m, y_max_m } => stop_not_touched(p, y_min_m, y_max_m),
         Effect::AirCompressibility { wn_rad_s, .. } => {
-            spring_not_softer(&p.base, p.ts, wn_rad_s).or_else(|| softer_not_throughout(p, joint))
+            let own = p.ctx.spring.map(|s| s.0).or_else(|| own_mode_rad_s(&p.base, p.ts));
+            spring_not_softer(own, wn_rad_s).or_else(|| softer_not_throughout(p, joint))
         }
         Effect::LoadChange { at_s, mass_factor } => not_a_change(p, joint, at_s, mass_factor),
         _ => None,
@@ -81,10 +82,10 @@ fn stop_not_touched(p: &Problem, y_min_m: f64, y_max_m: f64) -> Option<String> {
 }
 
 /// Extra dead volume softens the air spring, so its resonance lies below the one the model already
-/// has; a fitted resonance at or above it only adds a lag (what a dead time or the ARX's own
-/// dynamics explain), not a softer spring.
-fn spring_not_softer(base: &Hammerstein, ts: f64, wn_rad_s: f64) -> Option<String> {
-    let own = own_mode_rad_s(base, ts)?;
+/// has (`own`, rad/s); a fitted one at or above it is no softer spring (in series it only adds a
+/// lag, what a dead time or the ARX's own dynamics explain).
+fn spring_not_softer(own: Option<f64>, wn_rad_s: f64) -> Option<String> {
+    let own = own?;
     (wn_rad_s >= own).then(|| {
         format!(
             "a softer air spring resonates below the model's own mode ({own:.0} rad/s), not at the fitted \
@@ -94,12 +95,20 @@ fn spring_not_softer(base: &Hammerstein, ts: f64, wn_rad_s: f64) -> Option<Strin
 }
 
 /// Dead volume is there all along: a softer spring must fit both halves of the recording better
-/// than the model's own. One that helps a half only marks a spring that changed during the
-/// recording — a heavier load from some time on, a supply that sags — not the tubing.
+/// than the model's own (the same stage without it). One that helps a half only marks a spring
+/// that changed during the recording, such as a heavier load from some time on; a supply that sags
+/// from the start is softer throughout and passes. Judged only when each half holds a tenth of
+/// the recording's motion (at rest a k-step prediction tells no spring from another).
 fn softer_not_throughout(p: &Problem, joint: &Stage) -> Option<String> {
     let n = p.y.len();
     let s = p.fit_rows.first().copied().unwrap_or(0).min(p.val_idx.first().copied().unwrap_or(0));
     let mid = s + (n - s) / 2;
+    let moving: Vec<bool> = super::signals::velocity(p.y, p.ts).iter().map(|v| v.abs() > p.ctx.v_rest).collect();
+    let all_moving = moving[s..].iter().filter(|&&m| m).count().max(1) as f64;
+    let first_share = moving[s..mid].iter().filter(|&&m| m).count() as f64 / all_moving;
+    if first_share < MIN_MOTION_BEFORE_CHANGE || 1.0 - first_share < MIN_MOTION_BEFORE_CHANGE {
+        return None;
+    }
     let without = Stage {
         effects: joint.effects.iter().filter(|e| !matches!(e, Effect::AirCompressibility { .. })).cloned().collect(),
         ..joint.clone()
@@ -107,15 +116,18 @@ fn softer_not_throughout(p: &Problem, joint: &Stage) -> Option<String> {
     let (with, own) = (p.stage_model(joint), p.stage_model(&without));
     let ratio = |idx: Vec<usize>| p.sse(&with, &idx) / p.sse(&own, &idx).max(1e-300);
     let (first, second) = (ratio((s..mid).collect()), ratio((mid..n).collect()));
-    (first >= 1.0 || second >= 1.0).then(|| {
-        format!(
-            "the softer spring fits only the {} half of the recording better (residual energy {:.0} % / {:.0} % of the \
-             model's own): the spring changed during the recording (a heavier load, a sagging supply), not the tubing",
-            if first < 1.0 { "first" } else { "second" },
-            100.0 * first,
-            100.0 * second
-        )
-    })
+    let which = match (first < 1.0, second < 1.0) {
+        (true, true) => return None,
+        (true, false) => "only the first half of the recording",
+        (false, true) => "only the second half of the recording",
+        (false, false) => "neither half of the recording",
+    };
+    Some(format!(
+        "the softer spring fits {which} better (residual energy {:.0} % / {:.0} % of the model's own): a spring \
+         that changed during the recording (a heavier load from some time on), not more dead volume",
+        100.0 * first,
+        100.0 * second
+    ))
 }
 
 /// Natural frequency (rad/s) of the model's own air-spring mode, the one a heavier load slows
@@ -146,7 +158,7 @@ mod tests {
     }
 
     /// The model's own mode: ωn of a resonant pair, √(p₁p₂) of two real poles, none for one pole;
-    /// and the air-spring rule rejects a series resonance at or above it.
+    /// and the air-spring rule rejects a spring at or above it.
     #[test]
     fn own_mode_is_the_natural_frequency_beside_the_integrator() {
         let ts = 0.01;
@@ -159,8 +171,8 @@ mod tests {
         let damped = model(&[Complex::new(-14.0, 0.0), Complex::new(-80.0, 0.0)]);
         assert!((own_mode_rad_s(&damped, ts).unwrap() - (14.0f64 * 80.0).sqrt()).abs() < 1e-6);
         assert_eq!(own_mode_rad_s(&model(&[Complex::new(-16.7, 0.0)]), ts), None);
-        assert!(spring_not_softer(&resonant, ts, 30.0).is_some());
-        assert!(spring_not_softer(&resonant, ts, 20.0).is_none());
-        assert!(spring_not_softer(&model(&[Complex::new(-16.7, 0.0)]), ts, 40.0).is_none());
+        assert!(spring_not_softer(own_mode_rad_s(&resonant, ts), 30.0).is_some());
+        assert!(spring_not_softer(own_mode_rad_s(&resonant, ts), 20.0).is_none());
+        assert!(spring_not_softer(own_mode_rad_s(&model(&[Complex::new(-16.7, 0.0)]), ts), 40.0).is_none());
     }
 }

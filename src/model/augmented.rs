@@ -6,11 +6,14 @@
 //!
 //! ```text
 //! u ─ valve_saturation ─ dead_time ─ coulomb_friction ─ dead-zone ─ direction_asymmetry
-//!   ─ supply_pressure_drift ─ air_compressibility ─ ARX (+ load_change, end_stop) = piston x
+//!   ─ supply_pressure_drift ─ air_compressibility ─ ARX (+ load_change, end_stop, or the
+//!   ARX's own spring moved by air_compressibility) = piston x
 //!   ─ backlash ─ sensor_drift ─ measured y
 //! ```
 //!
-//! A supply drift acts twice: on the flow before the ARX and on the ARX's air spring.
+//! A supply drift acts twice: on the flow before the ARX and on the ARX's air spring. An air
+//! compressibility moves the ARX's own air spring when it has one, and is a lag before the ARX only
+//! when it has none.
 //!
 //! Times inside effects (`at_s`, drift) count from the first sample (t = k·Ts), because prediction
 //! sees only `u` and `y`. The ARX acts on deviations from `y0 = y[0]`, exactly as in
@@ -72,7 +75,8 @@ pub enum Effect {
     EndStop { y_min_m: f64, y_max_m: f64 },
 }
 
-/// The §7 names, in signal-chain order (load_change acts on the ARX itself).
+/// The §7 names, in signal-chain order (load_change acts on the ARX itself, and so does
+/// air_compressibility on an ARX with an air spring of its own).
 pub const EFFECT_NAMES: [&str; 10] = [
     "valve_saturation",
     "dead_time",
@@ -205,6 +209,19 @@ impl AugmentedModel {
             e.validate(self.ts)?;
             if self.effects[..i].iter().any(|o| o.name() == e.name()) {
                 return Err(ModelError::Invalid(format!("effect {} appears more than once", e.name())));
+            }
+            if let Effect::AirCompressibility { wn_rad_s, .. } = *e {
+                let own_spring = super::mode::ModeShift::new(&self.base.arx, self.ts).and_then(|m| m.spring());
+                if own_spring.is_some() && wn_rad_s * self.ts >= 0.5 * std::f64::consts::PI {
+                    // Beyond a quarter of the sampling frequency the moved pair leaves the right
+                    // half of the z-plane, where the mode is no longer found (a load change or a
+                    // drift on it would be dropped).
+                    return Err(ModelError::Invalid(format!(
+                        "effect air_compressibility: the model's air spring cannot be moved to wn_rad_s = {wn_rad_s} \
+                         (at most a quarter of the sampling frequency, {:.1} rad/s)",
+                        0.5 * std::f64::consts::PI / self.ts
+                    )));
+                }
             }
             if matches!(e, Effect::LoadChange { .. }) && super::mode::heavier(&self.base.arx, 2.0, self.ts).is_none() {
                 return Err(ModelError::Invalid(format!(

@@ -1,5 +1,6 @@
-//! The ARX's mechanical mode, and what a heavier moving mass (the `load_change` effect) or a softer
-//! air spring (the `supply_pressure_drift` effect) does to it.
+//! The ARX's mechanical mode, and what a heavier moving mass (the `load_change` effect), a softer
+//! air spring (the `supply_pressure_drift` effect) or a spring moved outright (the
+//! `air_compressibility` effect, [`ModeShift::with_spring`]) does to it.
 //!
 //! In a pneumatic cylinder the valve's flow sets the piston velocity, so a heavier load hardly
 //! changes the velocity gain: it slows the mode between flow and velocity. For the air spring,
@@ -140,18 +141,20 @@ impl ModeShift {
     }
 
     /// The air spring's natural frequency (rad/s) and damping ratio, `(√c₀, c₁ / 2√c₀)`; `None`
-    /// for a first-order velocity lag.
+    /// for a first-order velocity lag, or a pair that is not a damped spring (c₀ or c₁ not
+    /// positive). This is what `air_compressibility` moves, in the chain and in the diagnosis alike.
     pub fn spring(&self) -> Option<(f64, f64)> {
-        self.has_spring().then(|| {
-            let w = self.c.1.sqrt();
-            (w, self.c.0 / (2.0 * w))
+        let (c1, c0) = self.c;
+        (self.has_spring() && c0.is_finite() && c1.is_finite() && c0 > 0.0 && c1 > 0.0).then(|| {
+            let w = c0.sqrt();
+            (w, c1 / (2.0 * w))
         })
     }
 
     /// The ARX with its air spring moved to natural frequency `wn` (rad/s) and damping ratio
-    /// `zeta` (`s² + 2ζωn s + ωn²`), the DC velocity gain kept. `None` for a first-order lag.
+    /// `zeta` (`s² + 2ζωn s + ωn²`), the DC velocity gain kept. `None` when [`Self::spring`] is.
     pub fn with_spring(&self, wn: f64, zeta: f64) -> Option<Arx> {
-        self.has_spring().then(|| self.with_coefficients(2.0 * zeta * wn, wn * wn))
+        self.spring().map(|_| self.with_coefficients(2.0 * zeta * wn, wn * wn))
     }
 
     /// The ARX with the mode's monic continuous coefficients `s² + c1 s + c0`.
