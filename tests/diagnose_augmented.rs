@@ -252,6 +252,37 @@ fn air_compressibility_moves_a_model_s_own_air_spring() {
 }
 
 #[test]
+fn a_load_change_acts_on_the_moved_air_spring() {
+    // The spring moved from 40 to 30 rad/s (ζ = 0.05 kept); from 20 s on the mass is × 4, which
+    // halves the moved spring's frequency (and its damping ratio): 15 rad/s. Reference: the
+    // ringing after a pulse late in the recording against the exact damped frequency of
+    // s² + (2·0.05·30/4) s + 30²/4, ±2 %.
+    let (w, zeta) = (40.0, 0.05);
+    let s = nalgebra::Complex::new(-zeta * w, w * (1.0f64 - zeta * zeta).sqrt());
+    let z = (s * TS).exp();
+    let a_poly = epa::control::poly::from_roots(&[nalgebra::Complex::new(1.0, 0.0), z, z.conj()]);
+    let base = Hammerstein::new(DeadZone::identity(), Arx::new(a_poly[1..].to_vec(), vec![1e-3], 1).unwrap()).unwrap();
+    let m = aug(
+        base,
+        vec![Effect::LoadChange { at_s: 20.0, mass_factor: 4.0 }, Effect::AirCompressibility { wn_rad_s: 30.0, zeta }],
+    );
+    let n0 = 2500;
+    let mut u = vec![0.0; n0 + 400];
+    u[n0] = 1.0;
+    let y = m.simulate(&u, 0.0);
+    let v: Vec<f64> = y.windows(2).map(|p| p[1] - p[0]).collect();
+    // The ringing decays slowly (0.19 /s): its axis is the mean over whole periods, not a late sample.
+    let base_v = v[n0 + 2..n0 + 338].iter().sum::<f64>() / 336.0;
+    let crossings: Vec<usize> =
+        (n0 + 2..n0 + 338).filter(|&i| (v[i] - base_v).signum() != (v[i - 1] - base_v).signum()).collect();
+    let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) as f64 * TS / (crossings.len() - 1) as f64;
+    let (c1, c0) = (2.0 * zeta * 30.0 / 4.0, 30.0f64 * 30.0 / 4.0);
+    let expected = (c0 - c1 * c1 / 4.0).sqrt();
+    let ringing = 2.0 * std::f64::consts::PI / period;
+    assert!((ringing - expected).abs() < 0.02 * expected, "rings at {ringing:.2} rad/s, expected {expected:.2} ± 2 %");
+}
+
+#[test]
 fn load_change_slows_the_velocity_lag_and_keeps_the_gain() {
     // Integrator × a first-order velocity lag τ = 50 ms; from 1 s on the mass is ×2, so τ = 100 ms
     // (m dv/dt + c v = force). Analytic reference: the velocity's exact ZOH step response.

@@ -271,6 +271,20 @@ mod tests {
         let (w2, z2) = ModeShift::new(&moved, TS).unwrap().spring().unwrap();
         assert_relative_eq!(w2, 30.0, max_relative = 1e-9);
         assert_relative_eq!(z2, 0.25, max_relative = 1e-9);
+        // An overdamped pair (two real poles, ζ = 1.4) is a spring too, and moves to a resonance.
+        let (a1, a2) = (-20.0f64, -80.0f64);
+        let one = C::new(1.0, 0.0);
+        let a = poly::from_roots(&[one, C::new((a1 * TS).exp(), 0.0), C::new((a2 * TS).exp(), 0.0)]);
+        let over = Arx::new(a[1..].to_vec(), vec![1e-4], 1).unwrap();
+        let over_shift = ModeShift::new(&over, TS).unwrap();
+        let (w, z) = over_shift.spring().unwrap();
+        assert_relative_eq!(w, (a1 * a2).sqrt(), max_relative = 1e-9);
+        assert_relative_eq!(z, -(a1 + a2) / (2.0 * (a1 * a2).sqrt()), max_relative = 1e-9);
+        let resonant_again = over_shift.with_spring(30.0, 0.3).unwrap();
+        let (w3, z3) = ModeShift::new(&resonant_again, TS).unwrap().spring().unwrap();
+        assert_relative_eq!(w3, 30.0, max_relative = 1e-9);
+        assert_relative_eq!(z3, 0.3, max_relative = 1e-9);
+        assert_relative_eq!(dc(&resonant_again), dc(&over), max_relative = 1e-9);
         let lag = Arx::new(vec![-(1.0 + 0.8), 0.8], vec![1e-3], 1).unwrap();
         let lag_shift = ModeShift::new(&lag, TS).unwrap();
         assert!(lag_shift.spring().is_none() && lag_shift.with_spring(30.0, 0.3).is_none());
