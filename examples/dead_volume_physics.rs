@@ -11,7 +11,6 @@
 mod pipe;
 
 use epa::control::{closed_loop, Controller};
-use epa::ident::{identify, record_closed_loop, Excitation, PositionHold};
 use epa::model::augmented::AugmentedModel;
 use epa::model::mode::ModeShift;
 use epa::model::Hammerstein;
@@ -23,12 +22,7 @@ const K: usize = 50;
 const SKIP: usize = 300;
 
 fn identified(cfg: &RigConfig, fx: &Effects, seed: u64) -> Hammerstein {
-    let n = (pipe::IDENT_S / cfg.ts).round() as usize;
-    let mut rig = Rig::new(cfg, fx, seed).expect("rig");
-    let hold = PositionHold { u_max: cfg.u_max, y_ref: 0.5 * cfg.stroke_m, ..PositionHold::default() };
-    rig.set_position(hold.y_ref).expect("start position");
-    let rec = record_closed_loop(&mut rig, &Excitation::rich(seed).samples(n, cfg.ts).unwrap(), &hold);
-    identify(&rec, &pipe::Pipeline::rich(cfg).ident).expect("identification").model_file("rig").hammerstein()
+    pipe::identify_rig(cfg, fx, seed, &pipe::Pipeline::rich(cfg).ident).hammerstein()
 }
 
 /// Steady velocity of `m` at 2.5 V, m/s.

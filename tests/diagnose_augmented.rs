@@ -41,6 +41,20 @@ fn assert_all_close(a: &[f64], b: &[f64], eps: f64) {
     }
 }
 
+/// Integrator × an air spring `s² + 2ζω s + ω²`, its poles sampled exactly (z = e^{s·Ts}), B = 1e-3.
+fn sprung(w: f64, zeta: f64) -> Hammerstein {
+    let s = nalgebra::Complex::new(-zeta * w, w * (1.0f64 - zeta * zeta).sqrt());
+    let z = (s * TS).exp();
+    let a_poly = epa::control::poly::from_roots(&[nalgebra::Complex::new(1.0, 0.0), z, z.conj()]);
+    Hammerstein::new(DeadZone::identity(), Arx::new(a_poly[1..].to_vec(), vec![1e-3], 1).unwrap()).unwrap()
+}
+
+/// The ringing period (s) of `v` about `axis`, from its first and last zero crossings.
+fn ringing_period(v: &[f64], axis: f64) -> f64 {
+    let crossings: Vec<usize> = (1..v.len()).filter(|&i| (v[i] - axis).signum() != (v[i - 1] - axis).signum()).collect();
+    2.0 * (crossings[crossings.len() - 1] - crossings[0]) as f64 * TS / (crossings.len() - 1) as f64
+}
+
 #[test]
 fn without_effects_it_is_the_plain_hammerstein_model() {
     let m = plant();
@@ -172,22 +186,15 @@ fn supply_pressure_drift_softens_the_air_spring_as_the_supply_falls() {
     // a short pulse, early and late, from its zero crossings.
     let w = 40.0;
     let zeta = 0.05;
-    let s = nalgebra::Complex::new(-zeta * w, w * (1.0f64 - zeta * zeta).sqrt());
-    let z = (s * TS).exp();
-    let a_poly = epa::control::poly::from_roots(&[nalgebra::Complex::new(1.0, 0.0), z, z.conj()]);
-    let arx = Arx::new(a_poly[1..].to_vec(), vec![1e-3], 1).unwrap();
     let rate = -0.36 / 36.0;
-    let m = aug(Hammerstein::new(DeadZone::identity(), arx).unwrap(), vec![Effect::SupplyPressureDrift { pressure_rate_per_s: rate }]);
+    let m = aug(sprung(w, zeta), vec![Effect::SupplyPressureDrift { pressure_rate_per_s: rate }]);
     let period_at = |t0: f64| {
         let n0 = (t0 / TS) as usize;
         let mut u = vec![0.0; n0 + 200];
         u[n0] = 1.0;
         let y = m.simulate(&u, 0.0);
         let v: Vec<f64> = y.windows(2).map(|p| p[1] - p[0]).collect();
-        let base = v[n0 + 150];
-        let crossings: Vec<usize> =
-            (n0 + 2..n0 + 150).filter(|&i| (v[i] - base).signum() != (v[i - 1] - base).signum()).collect();
-        2.0 * (crossings[crossings.len() - 1] - crossings[0]) as f64 * TS / (crossings.len() - 1) as f64
+        ringing_period(&v[n0 + 1..n0 + 150], v[n0 + 150])
     };
     // The damped frequency √(ω² − (c₁/2)²) with ω = 40 √(p/p0) at the window's middle (0.75 s
     // after the pulse) and c₁ = 2ζ·40 kept: 39.8 rad/s early, 32.0 rad/s late.
@@ -211,10 +218,8 @@ fn air_compressibility_moves_a_model_s_own_air_spring() {
     // command is the model's own, and the whole response is that of an ARX built here from the
     // moved poles, B scaled by Π(1 − z) over the spring's poles new / old.
     let (w, zeta) = (40.0, 0.2);
-    let s = nalgebra::Complex::new(-zeta * w, w * (1.0f64 - zeta * zeta).sqrt());
-    let z = (s * TS).exp();
-    let a_poly = epa::control::poly::from_roots(&[nalgebra::Complex::new(1.0, 0.0), z, z.conj()]);
-    let base = Hammerstein::new(DeadZone::identity(), Arx::new(a_poly[1..].to_vec(), vec![1e-3], 1).unwrap()).unwrap();
+    let base = sprung(w, zeta);
+    let z = (nalgebra::Complex::new(-zeta * w, w * (1.0f64 - zeta * zeta).sqrt()) * TS).exp();
     let (wn, zn) = (25.0, 0.08);
     let m = aug(base.clone(), vec![Effect::AirCompressibility { wn_rad_s: wn, zeta: zn }]);
     let mut u = vec![0.0; 800];
@@ -222,8 +227,7 @@ fn air_compressibility_moves_a_model_s_own_air_spring() {
     let y = m.simulate(&u, 0.0);
     let v: Vec<f64> = y.windows(2).map(|p| p[1] - p[0]).collect();
     let base_v = v[790];
-    let crossings: Vec<usize> = (2..700).filter(|&i| (v[i] - base_v).signum() != (v[i - 1] - base_v).signum()).collect();
-    let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) as f64 * TS / (crossings.len() - 1) as f64;
+    let period = ringing_period(&v[1..700], base_v);
     let wd = wn * (1.0f64 - zn * zn).sqrt();
     let ringing = 2.0 * std::f64::consts::PI / period;
     assert!((ringing - wd).abs() < 0.02 * wd, "rings at {ringing:.2} rad/s, expected {wd:.2} ± 2 %");
@@ -257,13 +261,9 @@ fn a_load_change_acts_on_the_moved_air_spring() {
     // halves the moved spring's frequency (and its damping ratio): 15 rad/s. Reference: the
     // ringing after a pulse late in the recording against the exact damped frequency of
     // s² + (2·0.05·30/4) s + 30²/4, ±2 %.
-    let (w, zeta) = (40.0, 0.05);
-    let s = nalgebra::Complex::new(-zeta * w, w * (1.0f64 - zeta * zeta).sqrt());
-    let z = (s * TS).exp();
-    let a_poly = epa::control::poly::from_roots(&[nalgebra::Complex::new(1.0, 0.0), z, z.conj()]);
-    let base = Hammerstein::new(DeadZone::identity(), Arx::new(a_poly[1..].to_vec(), vec![1e-3], 1).unwrap()).unwrap();
+    let zeta = 0.05;
     let m = aug(
-        base,
+        sprung(40.0, zeta),
         vec![Effect::LoadChange { at_s: 20.0, mass_factor: 4.0 }, Effect::AirCompressibility { wn_rad_s: 30.0, zeta }],
     );
     let n0 = 2500;
@@ -273,9 +273,7 @@ fn a_load_change_acts_on_the_moved_air_spring() {
     let v: Vec<f64> = y.windows(2).map(|p| p[1] - p[0]).collect();
     // The ringing decays slowly (0.19 /s): its axis is the mean over whole periods, not a late sample.
     let base_v = v[n0 + 2..n0 + 338].iter().sum::<f64>() / 336.0;
-    let crossings: Vec<usize> =
-        (n0 + 2..n0 + 338).filter(|&i| (v[i] - base_v).signum() != (v[i - 1] - base_v).signum()).collect();
-    let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) as f64 * TS / (crossings.len() - 1) as f64;
+    let period = ringing_period(&v[n0 + 1..n0 + 338], base_v);
     let (c1, c0) = (2.0 * zeta * 30.0 / 4.0, 30.0f64 * 30.0 / 4.0);
     let expected = (c0 - c1 * c1 / 4.0).sqrt();
     let ringing = 2.0 * std::f64::consts::PI / period;

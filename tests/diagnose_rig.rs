@@ -218,16 +218,10 @@ fn rich_model_load_change_is_named_located_and_measured() {
 /// the steady velocity at 2.5 V barely changes (flow-controlled: under 10 %).
 #[test]
 fn supply_pressure_sets_the_identified_air_spring() {
-    use epa::ident::{identify, record_closed_loop, Excitation, PositionHold};
     use epa::model::mode::spring_frequency;
     let identified_at = |supply_pa: f64| {
         let cfg = RigConfig { supply_pa, ..pipe::rig_config() };
-        let mut rig = epa::rig::Rig::new(&cfg, &Effects::none(), 1).unwrap();
-        let hold = PositionHold { u_max: cfg.u_max, y_ref: 0.5 * cfg.stroke_m, ..PositionHold::default() };
-        rig.set_position(hold.y_ref).unwrap();
-        let n = (pipe::IDENT_S / cfg.ts).round() as usize;
-        let rec = record_closed_loop(&mut rig, &Excitation::rich(1).samples(n, cfg.ts).unwrap(), &hold);
-        identify(&rec, &pipe::Pipeline::rich(&cfg).ident).unwrap().model_file("rig")
+        pipe::identify_rig(&cfg, &Effects::none(), 1, &pipe::Pipeline::rich(&cfg).ident)
     };
     let (high, low) = (identified_at(6.0e5), identified_at(4.0e5));
     let w = |m: &epa::model::ModelFile| spring_frequency(&m.hammerstein().arx, m.ts).expect("an air spring");
@@ -302,19 +296,13 @@ fn rich_model_supply_pressure_drift_is_named_and_measured() {
 /// allows (and only that). At 0.2 L it is named on 2 of 6 (README).
 #[test]
 fn rich_model_air_compressibility_is_named_and_measured() {
-    use epa::ident::{identify, record_closed_loop, Excitation, PositionHold};
     use epa::model::mode::spring_frequency;
     let cfg = pipe::rig_config();
     let pipeline = pipe::Pipeline::rich(&cfg);
     let extra = 3.0e-4;
     let effects = Effects { air_compressibility: Some(extra), ..Effects::none() };
     let identified_spring = |seed: u64| {
-        let mut rig = epa::rig::Rig::new(&cfg, &effects, seed).unwrap();
-        let hold = PositionHold { u_max: cfg.u_max, y_ref: 0.5 * cfg.stroke_m, ..PositionHold::default() };
-        rig.set_position(hold.y_ref).unwrap();
-        let n = (pipe::IDENT_S / cfg.ts).round() as usize;
-        let rec = record_closed_loop(&mut rig, &Excitation::rich(seed).samples(n, cfg.ts).unwrap(), &hold);
-        let m = identify(&rec, &pipeline.ident).unwrap().model_file("rig");
+        let m = pipe::identify_rig(&cfg, &effects, seed, &pipeline.ident);
         spring_frequency(&m.hammerstein().arx, m.ts).expect("an air spring")
     };
     let runs: Vec<(u64, f64, epa::diagnose::Diagnosis)> = [1, 2, 3, 4, 5, 6]

@@ -130,16 +130,21 @@ pub fn record(cfg: &RigConfig, effects: &Effects, seed: u64) -> Case {
     record_with(cfg, effects, seed, &Pipeline::proofs(cfg))
 }
 
-/// [`record`] with other identification settings, another step-test controller or a warm-up.
-pub fn record_with(cfg: &RigConfig, effects: &Effects, seed: u64, pipeline: &Pipeline) -> Case {
+/// The model identified on the rig with `effects` on: the rich excitation of `seed` under a
+/// position hold at mid-stroke for [`IDENT_S`], identified with `ident`.
+pub fn identify_rig(cfg: &RigConfig, effects: &Effects, seed: u64, ident: &IdentConfig) -> ModelFile {
     let n = (IDENT_S / cfg.ts).round() as usize;
-    let mut rig = Rig::new(cfg, &Effects::none(), seed).expect("rig");
+    let mut rig = Rig::new(cfg, effects, seed).expect("rig");
     let hold = PositionHold { u_max: cfg.u_max, y_ref: 0.5 * cfg.stroke_m, ..PositionHold::default() };
     rig.set_position(hold.y_ref).unwrap();
     let excitation = Excitation::rich(seed).samples(n, cfg.ts).unwrap();
     let ident_rec = record_closed_loop(&mut rig, &excitation, &hold);
-    let id = identify(&ident_rec, &pipeline.ident).expect("identification");
-    let model = id.model_file("virtual rig");
+    identify(&ident_rec, ident).expect("identification").model_file("virtual rig")
+}
+
+/// [`record`] with other identification settings, another step-test controller or a warm-up.
+pub fn record_with(cfg: &RigConfig, effects: &Effects, seed: u64, pipeline: &Pipeline) -> Case {
+    let model = identify_rig(cfg, &Effects::none(), seed, &pipeline.ident);
     let mut ctrl = Controller::new(&model.hammerstein(), &pipeline.step_controller, model.ts).expect("controller");
     let r = steps_sized(seed, cfg.ts, STEPS_S + pipeline.warmup_s, 2.0, pipeline.step_range_m);
     let mut rig = Rig::new(cfg, effects, seed + 1000).expect("rig");
