@@ -260,6 +260,47 @@ fn backlash_lets_the_piston_reverse_before_the_load_follows() {
     );
 }
 
+/// A play in the sensor's coupling changes only what is read: the motion is the nominal rig's,
+/// bit for bit, and the reading is the nominal load position passed through a play operator of
+/// that width (written out here as the reference).
+#[test]
+fn sensor_backlash_delays_the_reading_and_leaves_the_motion_alone() {
+    let w = 0.002;
+    let cfg = RigConfig {
+        ts: RigConfig::default().dt_internal_s,
+        ..lightly_damped(8.2)
+    };
+    let e = Effects {
+        sensor_backlash: Some(w),
+        ..Effects::none()
+    };
+    let mut nominal = build(&cfg, &Effects::none());
+    let mut played = build(&cfg, &e);
+    assert_eq!(e.active(), vec!["backlash"]);
+    // Back and forth with a rest in between: extend, stop, retract, extend.
+    let u: Vec<f64> = [(3.0, 0.2), (0.0, 0.3), (-3.0, 0.2), (0.0, 0.3), (2.0, 0.2)]
+        .iter()
+        .flat_map(|&(v, t): &(f64, f64)| std::iter::repeat(v).take((t / cfg.ts).round() as usize))
+        .collect();
+    let mut carrier = nominal.output();
+    let (mut lagged, mut most) = (0usize, 0.0_f64);
+    for &uk in &u {
+        nominal.step(uk);
+        played.step(uk);
+        let (a, b) = (nominal.state(), played.state());
+        assert_eq!((a.x, a.v, a.x_load, a.p_a), (b.x, b.v, b.x_load, b.p_a));
+        carrier = carrier.clamp(a.x_load - 0.5 * w, a.x_load + 0.5 * w);
+        assert_relative_eq!(played.output(), carrier, epsilon = 1e-12);
+        if (played.output() - a.x_load).abs() > 1e-9 {
+            lagged += 1;
+        }
+        most = most.max((played.output() - a.x_load).abs());
+    }
+    // The play was taken up in both directions and the reading sat behind the load all along.
+    assert_relative_eq!(most, 0.5 * w, epsilon = 1e-9);
+    assert!(lagged > u.len() / 2, "reading behind the load on {lagged} of {} samples", u.len());
+}
+
 #[test]
 fn supply_pressure_drift_ramps_the_supply_and_weakens_the_drive() {
     let rate = -5000.0;
@@ -476,6 +517,13 @@ fn out_of_range_effects_are_rejected_by_name() {
                 ..Effects::none()
             },
             "backlash",
+        ),
+        (
+            Effects {
+                sensor_backlash: Some(0.05),
+                ..Effects::none()
+            },
+            "sensor_backlash",
         ),
         (
             Effects {

@@ -108,6 +108,14 @@ pub struct Effects {
     /// friction and inertia) is a second body coupled through a gap of this width.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub backlash: Option<f64>,
+    /// Total play (m) in the sensor's coupling: the transducer's carrier sits on the load through a
+    /// loose clamp of this width, so the reading follows the load only once the clamp has taken
+    /// up the play. The carrier is light and held by its own guide's friction (its braking
+    /// capacity far above the rig's accelerations), so it stops where the load leaves it. The
+    /// motion itself is untouched, unlike [`backlash`](Self::backlash); only what is measured
+    /// lags. Named `backlash` in the DESIGN.md §7 vocabulary.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensor_backlash: Option<f64>,
     /// Supply pressure ramp (Pa/s) from t = 0 (negative = drop), held within
     /// [[`SUPPLY_FLOOR_PA`], [`SUPPLY_CEILING_PA`]].
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -147,7 +155,7 @@ impl Effects {
             self.coulomb_friction.is_some(),
             self.dead_time.is_some(),
             self.valve_saturation.is_some(),
-            self.backlash.is_some(),
+            self.backlash.is_some() || self.sensor_backlash.is_some(),
             self.supply_pressure_drift.is_some(),
             self.load_change.is_some(),
             self.direction_asymmetry.is_some(),
@@ -187,6 +195,7 @@ impl Effects {
             "dead_time" => self.dead_time = Some(num(value)?),
             "valve_saturation" => self.valve_saturation = Some(num(value)?),
             "backlash" => self.backlash = Some(num(value)?),
+            "sensor_backlash" => self.sensor_backlash = Some(num(value)?),
             "supply_pressure_drift" => self.supply_pressure_drift = Some(num(value)?),
             "sensor_drift" => self.sensor_drift = Some(num(value)?),
             "direction_asymmetry" => self.direction_asymmetry = Some(num(value)?),
@@ -271,6 +280,15 @@ impl Effects {
                     "backlash",
                     w,
                     "play width must lie in [0, 10 % of the stroke] m",
+                ));
+            }
+        }
+        if let Some(w) = self.sensor_backlash {
+            if !(0.0..=0.02 * cfg.stroke_m).contains(&finite("sensor_backlash", w)?) {
+                return Err(E::effect(
+                    "sensor_backlash",
+                    w,
+                    "play width must lie in [0, 2 % of the stroke] m",
                 ));
             }
         }

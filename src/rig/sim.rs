@@ -90,6 +90,10 @@ pub struct Rig {
     samples: u64,
     rng: ChaCha8Rng,
     noise: f64,
+    /// Half the sensor coupling's play (m), 0 without one.
+    sensor_half_play: f64,
+    /// Where the sensor's carrier sits (m): the load's position once the clamp has taken up the play.
+    carrier: f64,
 }
 
 impl Rig {
@@ -192,6 +196,8 @@ impl Rig {
             samples: 0,
             rng: ChaCha8Rng::seed_from_u64(seed),
             noise: 0.0,
+            sensor_half_play: 0.5 * effects.sensor_backlash.unwrap_or(0.0),
+            carrier: cfg.x0_m,
         };
         rig.draw_noise();
         Ok(rig)
@@ -255,6 +261,7 @@ impl Rig {
             });
         }
         self.mech.place(x0);
+        self.carrier = x0;
         let p_mid = 0.5 * (self.p_s + self.cfg.atmosphere_pa);
         let (p_a, p_b) = self.cfg.equilibrium_pressures(Some(p_mid));
         self.p_a = p_a;
@@ -280,7 +287,8 @@ impl Rig {
     }
 
     fn clean_output(&self) -> f64 {
-        self.mech.x_load() + self.drift_rate * self.time()
+        let sensed = if self.sensor_half_play > 0.0 { self.carrier } else { self.mech.x_load() };
+        sensed + self.drift_rate * self.time()
     }
 
     fn supply_at(&self, t: f64) -> f64 {
@@ -350,6 +358,11 @@ impl Rig {
         let x_old = self.mech.x;
         let dx = self.mech.step(force, self.h);
         let x_mid = x_old + 0.5 * dx;
+        if self.sensor_half_play > 0.0 {
+            // The clamp drags the carrier only where the load has taken up the play.
+            let x = self.mech.x_load();
+            self.carrier = self.carrier.clamp(x - self.sensor_half_play, x + self.sensor_half_play);
+        }
 
         let h = self.h;
         let vol_a = self.vol0_a + self.area_a * x_mid;

@@ -31,7 +31,8 @@ pub struct Args {
     #[arg(long)]
     load: Option<f64>,
     /// A physical effect `name=value` (repeatable), e.g. `dead_time=0.02`, `coulomb_friction=15`,
-    /// `load_change=20:5` (at 20 s, +5 kg). Names: DESIGN.md §7 vocabulary.
+    /// `load_change=20:5` (at 20 s, +5 kg). Names: DESIGN.md §7 vocabulary, and `sensor_backlash`
+    /// (a play in the sensor's coupling rather than between piston and load).
     #[arg(long = "effect")]
     effects: Vec<String>,
     /// Rig configuration file (JSON or TOML, fields of RigConfig; missing fields take defaults).
