@@ -280,7 +280,7 @@ fn sensor_backlash_delays_the_reading_and_leaves_the_motion_alone() {
     // Back and forth with a rest in between: extend, stop, retract, extend.
     let u: Vec<f64> = [(3.0, 0.2), (0.0, 0.3), (-3.0, 0.2), (0.0, 0.3), (2.0, 0.2)]
         .iter()
-        .flat_map(|&(v, t): &(f64, f64)| std::iter::repeat(v).take((t / cfg.ts).round() as usize))
+        .flat_map(|&(v, t): &(f64, f64)| std::iter::repeat_n(v, (t / cfg.ts).round() as usize))
         .collect();
     let mut carrier = nominal.output();
     let (mut lagged, mut most) = (0usize, 0.0_f64);
