@@ -139,6 +139,9 @@ fn own_mode_rad_s(base: &Hammerstein, ts: f64) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::diagnose::candidates::Context;
+    use crate::diagnose::select::{Problem, Stage};
+    use crate::model::augmented::AugmentedModel;
     use crate::model::{Arx, DeadZone};
     use nalgebra::Complex;
 
@@ -174,5 +177,53 @@ mod tests {
         assert!(spring_not_softer(own_mode_rad_s(&resonant, ts), 30.0).is_some());
         assert!(spring_not_softer(own_mode_rad_s(&resonant, ts), 20.0).is_none());
         assert!(spring_not_softer(own_mode_rad_s(&model(&[Complex::new(-16.7, 0.0)]), ts), 40.0).is_none());
+    }
+
+    /// The both-halves rule, on recordings made with known physics: a spring softer from the start
+    /// (dead volume) passes; the same softer spring fitted to a recording whose mass doubled half-way
+    /// (the first half is the model's own) is rejected, naming the half it helps; and with hardly
+    /// any motion in the first half the rule does not judge.
+    #[test]
+    fn a_softer_spring_must_fit_both_halves() {
+        let ts = 0.01;
+        let (wn, zeta) = (26.0, 0.4);
+        let pair = Complex::new(-zeta * wn, wn * (1.0f64 - zeta * zeta).sqrt());
+        let base = Hammerstein::new(DeadZone::new(-0.5, 0.5, 1.0, 1.0).unwrap(), arx_with_poles(&[pair, pair.conj()], ts)).unwrap();
+        let n = 3000;
+        let duration = n as f64 * ts;
+        let moving_from = |k0: usize| -> Vec<f64> {
+            (0..n).map(|k| if k < k0 { 0.0 } else { 2.0 * (0.021 * k as f64).sin() + 1.5 * (0.13 * k as f64).sin() }).collect()
+        };
+        let softer = Effect::AirCompressibility { wn_rad_s: wn / 2f64.sqrt(), zeta };
+        let heavier_half_way = Effect::LoadChange { at_s: 0.5 * duration, mass_factor: 2.0 };
+        let verdict = |truth: Effect, u: &[f64]| {
+            let rec = AugmentedModel { base: base.clone(), ts, effects: vec![truth] };
+            // A little deterministic "noise" so no residual is exactly zero.
+            let y: Vec<f64> = rec.simulate(u, 0.0).iter().enumerate().map(|(i, v)| v + 2e-6 * ((i * 37) % 11) as f64).collect();
+            let ctx = Context { ts, duration, u_absmax: 3.5, y_min: -0.1, y_max: 0.1, noise: 2e-6, v_rest: 0.003, spring: Some((wn, zeta)) };
+            let p = Problem {
+                u,
+                y: &y,
+                y_obs: y.clone(),
+                lag: 0,
+                ts,
+                base: base.clone(),
+                k: 30,
+                fit_idx: (50..n).step_by(3).collect(),
+                fit_rows: (50..n).collect(),
+                val_idx: (50..n).collect(),
+                ctx,
+                seed: 1,
+                initial: vec![],
+                refit: false,
+            };
+            softer_not_throughout(&p, &Stage::given(base.clone(), vec![softer.clone()]))
+        };
+        let u = moving_from(0);
+        assert_eq!(verdict(softer.clone(), &u), None);
+        let why = verdict(heavier_half_way.clone(), &u).expect("a spring that changed half-way is not dead volume");
+        assert!(why.contains("only the second half"), "{why}");
+        // Motion only in the last 5 % of the first half: not judged.
+        assert_eq!(verdict(heavier_half_way, &moving_from(n / 2 - n / 40)), None);
     }
 }
