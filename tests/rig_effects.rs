@@ -566,6 +566,7 @@ fn all_effects_together_stay_physical() {
         "dead_time=0.02",
         "valve_saturation=4",
         "backlash=0.001",
+        "sensor_backlash=0.0005",
         "supply_pressure_drift=-2000",
         "load_change=5:6",
         "sensor_drift=1e-5",
@@ -575,6 +576,7 @@ fn all_effects_together_stay_physical() {
     ] {
         e.parse_assignment(a).unwrap();
     }
+    // Both plays are `backlash` in the vocabulary.
     assert_eq!(e.active().len(), 10);
     let mut r = Rig::new(&RigConfig::with_load(13.4), &e, 1).unwrap();
     let u: Vec<f64> = (0..3000)
