@@ -2,8 +2,8 @@
 //! closed-loop step test of the richer pipeline (`tests/diagnose_support/rig.rs`) on the rig with
 //! `sensor_backlash = W` (a loose sensor coupling: the reading lags the load by up to W/2, the
 //! motion is untouched). Then the k-step-ahead RMS of the plain model and of the model with a play
-//! of each width (`epa simulate --horizon K`), on the reading; and of the plain model on the true
-//! load position, what a perfect observer of the play could reach. Last, where the exact play's
+//! of each width (`epa simulate --horizon K`), on the reading; and of the plain model on the true,
+//! noise-free load position, a bound no observer of the noisy reading reaches. Last, where the exact play's
 //! k-step squared error sits against the plain model's: the coupling in contact at both ends of
 //! the prediction window (`in contact`), or crossing the play somewhere in it. Backs README's
 //! "Not yet on the rig".

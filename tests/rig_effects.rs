@@ -296,9 +296,34 @@ fn sensor_backlash_delays_the_reading_and_leaves_the_motion_alone() {
         }
         most = most.max((played.output() - a.x_load).abs());
     }
-    // The play was taken up in both directions and the reading sat behind the load all along.
+    // The play was taken up fully and the reading sat behind the load on most samples.
     assert_relative_eq!(most, 0.5 * w, epsilon = 1e-9);
     assert!(lagged > u.len() / 2, "reading behind the load on {lagged} of {} samples", u.len());
+    // Placing the rig anew puts the carrier with the load.
+    played.set_position(0.2).unwrap();
+    assert_eq!(played.output(), 0.2);
+
+    // At the usual sampling (several internal steps per sample) the play still acts on every
+    // internal step: the reading equals the one-step-per-sample rig's at the same instants, also
+    // where the load reverses inside a sample.
+    let per = 10;
+    let coarse_cfg = RigConfig { ts: per as f64 * cfg.ts, ..cfg.clone() };
+    let mut fine = build(&cfg, &e);
+    let mut coarse = build(&coarse_cfg, &e);
+    let mut reversals_inside = 0;
+    for (k, &uk) in u.iter().step_by(per).enumerate() {
+        let v0 = fine.state().v_load;
+        let mut turned = false;
+        for _ in 0..per {
+            fine.step(uk);
+            turned |= fine.state().v_load * v0 < 0.0;
+        }
+        coarse.step(uk);
+        reversals_inside += usize::from(turned);
+        assert_eq!(coarse.state().x_load, fine.state().x_load, "sample {k}");
+        assert_relative_eq!(coarse.output(), fine.output(), epsilon = 1e-12);
+    }
+    assert!(reversals_inside > 0, "the check needs the load to reverse inside a sample");
 }
 
 #[test]
@@ -520,7 +545,7 @@ fn out_of_range_effects_are_rejected_by_name() {
         ),
         (
             Effects {
-                sensor_backlash: Some(0.05),
+                sensor_backlash: Some(0.02),
                 ..Effects::none()
             },
             "sensor_backlash",

@@ -179,10 +179,10 @@ mod tests {
         assert!(spring_not_softer(own_mode_rad_s(&model(&[Complex::new(-16.7, 0.0)]), ts), 40.0).is_none());
     }
 
-    /// The both-halves rule, on recordings made with known physics: a spring softer from the start
-    /// (dead volume) passes; the same softer spring fitted to a recording whose mass doubled half-way
-    /// (the first half is the model's own) is rejected, naming the half it helps; and with hardly
-    /// any motion in the first half the rule does not judge.
+    /// The both-halves rule, on recordings simulated by the model chain with a known effect: a
+    /// spring softer from the start (dead volume) passes; the same softer spring on a recording
+    /// whose mass doubled half-way (the first half is the model's own) is rejected, naming the half
+    /// it helps; and with hardly any motion in either half the rule does not judge.
     #[test]
     fn a_softer_spring_must_fit_both_halves() {
         let ts = 0.01;
@@ -191,11 +191,13 @@ mod tests {
         let base = Hammerstein::new(DeadZone::new(-0.5, 0.5, 1.0, 1.0).unwrap(), arx_with_poles(&[pair, pair.conj()], ts)).unwrap();
         let n = 3000;
         let duration = n as f64 * ts;
-        let moving_from = |k0: usize| -> Vec<f64> {
-            (0..n).map(|k| if k < k0 { 0.0 } else { 2.0 * (0.021 * k as f64).sin() + 1.5 * (0.13 * k as f64).sin() }).collect()
+        let moving = |from: usize, to: usize| -> Vec<f64> {
+            (0..n).map(|k| if k < from || k >= to { 0.0 } else { 2.0 * (0.021 * k as f64).sin() + 1.5 * (0.13 * k as f64).sin() }).collect()
         };
+        // The rule splits what follows the first judged sample (50) in two: at sample 1525.
+        let mid = 50 + (n - 50) / 2;
         let softer = Effect::AirCompressibility { wn_rad_s: wn / 2f64.sqrt(), zeta };
-        let heavier_half_way = Effect::LoadChange { at_s: 0.5 * duration, mass_factor: 2.0 };
+        let heavier_half_way = Effect::LoadChange { at_s: mid as f64 * ts, mass_factor: 2.0 };
         let verdict = |truth: Effect, u: &[f64]| {
             let rec = AugmentedModel { base: base.clone(), ts, effects: vec![truth] };
             // A little deterministic "noise" so no residual is exactly zero.
@@ -219,11 +221,13 @@ mod tests {
             };
             softer_not_throughout(&p, &Stage::given(base.clone(), vec![softer.clone()]))
         };
-        let u = moving_from(0);
+        let u = moving(0, n);
         assert_eq!(verdict(softer.clone(), &u), None);
         let why = verdict(heavier_half_way.clone(), &u).expect("a spring that changed half-way is not dead volume");
         assert!(why.contains("only the second half"), "{why}");
-        // Motion only in the last 5 % of the first half: not judged.
-        assert_eq!(verdict(heavier_half_way, &moving_from(n / 2 - n / 40)), None);
+        // Motion only in the last 5 % of the first half, or only in the first 5 % of the second
+        // (a change the softer spring fits in neither half then): not judged.
+        assert_eq!(verdict(heavier_half_way.clone(), &moving(mid - n / 40, n)), None);
+        assert_eq!(verdict(heavier_half_way, &moving(0, mid + n / 40)), None);
     }
 }

@@ -232,7 +232,7 @@ impl Effects {
             }
             other => {
                 return Err(err(format!(
-                    "unknown effect `{other}`; known: {}",
+                    "unknown effect `{other}`; known: {}, sensor_backlash",
                     VOCABULARY.join(", ")
                 )))
             }
@@ -389,6 +389,11 @@ mod tests {
             (0.4, StopSide::Lower, 2e5)
         );
         assert_eq!(e.active(), vec!["dead_time", "load_change", "end_stop"]);
+        let mut play = Effects::none();
+        play.parse_assignment("sensor_backlash=0.001").unwrap();
+        assert_eq!((play.sensor_backlash, play.backlash), (Some(0.001), None));
+        assert_eq!(play.active(), vec!["backlash"]);
+        assert!(play.parse_assignment("warp_drive=1").unwrap_err().to_string().contains("sensor_backlash"));
         assert!(e.parse_assignment("warp_drive=1").is_err());
         assert!(e.parse_assignment("dead_time=abc").is_err());
         assert!(e.parse_assignment("dead_time").is_err());

@@ -38,7 +38,8 @@ pub struct RigState {
     pub x: f64,
     /// Piston velocity (m/s).
     pub v: f64,
-    /// Load (sensed body) position (m); equals `x` without backlash.
+    /// Load position (m); equals `x` without backlash. The sensor reads it (through the
+    /// coupling's play with `sensor_backlash`).
     pub x_load: f64,
     /// Load velocity (m/s).
     pub v_load: f64,
@@ -52,7 +53,8 @@ pub struct RigState {
     pub spool: f64,
     /// Load mass now (kg).
     pub load_kg: f64,
-    /// Sensor reading without noise and quantisation (m) (load position + drift offset).
+    /// Sensor reading without noise and quantisation (m): the load position (with
+    /// `sensor_backlash`, where the sensor's carrier sits) + drift offset.
     pub y_clean: f64,
 }
 
