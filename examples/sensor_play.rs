@@ -5,8 +5,13 @@
 //! of each width (`epa simulate --horizon K`), on the reading; and of the plain model on the true,
 //! noise-free load position, a bound no observer of the noisy reading reaches. Last, where the exact play's
 //! k-step squared error sits against the plain model's: the coupling in contact at both ends of
-//! the prediction window (`in contact`), or crossing the play somewhere in it. Backs README's
-//! "Not yet on the rig".
+//! the prediction window (`in contact`), or crossing the play somewhere in it. And what the exact
+//! play predicts when the prediction starts from a given offset of the load behind the reading
+//! (its own predictor, written out here): the rig's true offset (an oracle), and two causal
+//! estimates of it — "on the face" (the reading moves more than 0.1 mm in a sample: the load
+//! is on the face that drags it; otherwise the offset stays) and "…, and moving where the model
+//! moves fast" (inside the gap the offset follows the model's own step where that exceeds
+//! 20 mm/s). Backs README's "Not yet on the rig".
 //!
 //! `cargo run --release --example sensor_play -- [SEED] [W_M]`
 #[path = "../tests/diagnose_support/rig.rs"]
@@ -79,5 +84,58 @@ fn main() {
         for (name, (c, a, b)) in ["in contact", "crossing"].iter().zip(sums) {
             println!("  k = {k}, {name}: {c} samples, squared error plain {:.2} mm², with the exact play {:.2} mm²", 1e6 * a, 1e6 * b);
         }
+    }
+
+    // Predictions from a given offset (load − reading) at the origin's history.
+    let y0 = y[0];
+    let (na, mem) = (model.arx.na(), model.arx.input_memory());
+    let ud: Vec<f64> = u.iter().map(|&v| model.deadzone.apply(v)).collect();
+    // The model's step from the piston history ending at t − 1 (the piston = reading + offset).
+    let model_step = |off: &[f64], t: usize| {
+        let xh: Vec<f64> = (0..na).map(|i| y[t - 1 - i] + off[t - 1 - i] - y0).collect();
+        let up: Vec<f64> = (0..mem).map(|i| ud[t - 1 - i]).collect();
+        model.arx.next_output(&xh, &up) - xh[0]
+    };
+    let truth: Vec<f64> = (0..n).map(|t| load[t] - reading[t]).collect();
+    let (mut on_face, mut with_model) = (vec![0.0; n], vec![0.0; n]);
+    for t in 1..n {
+        let d = y[t] - y[t - 1];
+        let face = if d > 1e-4 { Some(h) } else if d < -1e-4 { Some(-h) } else { None };
+        on_face[t] = face.unwrap_or(on_face[t - 1]);
+        with_model[t] = face.unwrap_or_else(|| {
+            let step = if t > na + mem { model_step(&with_model, t) } else { 0.0 };
+            let moved = if step.abs() > 0.02 * ts { with_model[t - 1] + step } else { with_model[t - 1] };
+            moved.clamp(-h, h)
+        });
+    }
+    let from_offset = |off: &[f64], k: usize| -> f64 {
+        let se: f64 = (SKIP..n)
+            .map(|t| {
+                let origin = t - k;
+                let mut xh: Vec<f64> = (0..na).map(|i| y[origin - i] + off[origin - i] - y0).collect();
+                let mut b = y[origin] - y0;
+                for s in 0..k {
+                    let up: Vec<f64> = (0..mem).map(|i| ud[origin - i + s]).collect();
+                    let xn = model.arx.next_output(&xh, &up);
+                    xh.insert(0, xn);
+                    xh.truncate(na);
+                    b = b.clamp(xn - h, xn + h);
+                }
+                (y[t] - y0 - b).powi(2)
+            })
+            .sum();
+        1e3 * (se / (n - SKIP) as f64).sqrt()
+    };
+    let off_err = |off: &[f64]| 1e3 * ((SKIP..n).map(|t| (off[t] - truth[t]).powi(2)).sum::<f64>() / (n - SKIP) as f64).sqrt();
+    for (name, off) in [
+        ("the true offset", &truth),
+        ("on the face", &on_face),
+        ("on the face, and moving where the model moves fast", &with_model),
+    ] {
+        let mut line = format!("  from {name} (its RMS error {:.3} mm):", off_err(off));
+        for k in [1usize, 5, 10, 20, 50] {
+            line += &format!("  k = {k} {:.3}", from_offset(off, k));
+        }
+        println!("{line}");
     }
 }
