@@ -11,10 +11,8 @@
 mod pipe;
 
 use epa::control::{closed_loop, Controller};
-use epa::model::augmented::AugmentedModel;
 use epa::model::mode::ModeShift;
 use epa::model::Hammerstein;
-use epa::recording::Recording;
 use epa::rig::{Effects, Rig, RigConfig};
 use rayon::prelude::*;
 
@@ -23,18 +21,6 @@ const SKIP: usize = 300;
 
 fn identified(cfg: &RigConfig, fx: &Effects, seed: u64) -> Hammerstein {
     pipe::identify_rig(cfg, fx, seed, &pipe::Pipeline::rich(cfg).ident).hammerstein()
-}
-
-/// Steady velocity of `m` at 2.5 V, m/s.
-fn velocity(m: &Hammerstein, ts: f64) -> f64 {
-    let y = AugmentedModel { base: m.clone(), ts, effects: vec![] }.simulate(&[2.5; 100], 0.0);
-    (y[99] - y[69]) / (30.0 * ts)
-}
-
-fn rms_mm(m: &Hammerstein, ts: f64, rec: &Recording) -> f64 {
-    let p = AugmentedModel { base: m.clone(), ts, effects: vec![] }.predict(&rec.u, &rec.y, K);
-    let n = rec.y.len() - SKIP;
-    1e3 * ((SKIP..rec.y.len()).map(|k| (rec.y[k] - p[k]).powi(2)).sum::<f64>() / n as f64).sqrt()
 }
 
 /// The stiffness ratio at mid-stroke, κ·p·(A_a²/V_a + A_b²/V_b) with `extra` m³ on each chamber
@@ -71,7 +57,7 @@ fn main() {
         let moved = |wn: f64, zeta: f64| {
             let mut m = healthy.clone();
             m.arx = shift.with_spring(wn, zeta).expect("a spring to move");
-            (rms_mm(&m, ts, &rec), wn, zeta)
+            (pipe::rms_mm(&m, ts, &rec, K, SKIP), wn, zeta)
         };
         let best = |grid: Vec<(f64, f64)>| {
             grid.par_iter().map(|&(w, z)| moved(w, z)).min_by(|a, b| a.0.total_cmp(&b.0)).unwrap()
@@ -84,9 +70,9 @@ fn main() {
             own_spring.0,
             own_spring.1,
             w0 * mid_stroke_stiffness_ratio(&cfg, extra).sqrt(),
-            velocity(&own, ts),
-            rms_mm(&own, ts, &rec),
-            rms_mm(&healthy, ts, &rec),
+            pipe::steady_velocity(&own, ts),
+            pipe::rms_mm(&own, ts, &rec, K, SKIP),
+            pipe::rms_mm(&healthy, ts, &rec, K, SKIP),
             kept.0,
             kept.1,
             free.0,

@@ -11,10 +11,8 @@
 #[allow(dead_code)]
 mod pipe;
 
-use epa::control::Controller;
 use epa::model::augmented::AugmentedModel;
-use epa::model::Plant;
-use epa::rig::{Effects, Rig};
+use epa::rig::Effects;
 
 const K: usize = 50;
 const SKIP: usize = 100;
@@ -25,25 +23,13 @@ fn main() {
     let w: f64 = args.get(1).map_or(0.006, |s| s.parse().expect("W_M: the play in m"));
     let cfg = pipe::rig_config();
     let pipeline = pipe::Pipeline::rich(&cfg);
-    let model = pipe::record_with(&cfg, &Effects::none(), seed, &pipeline).model.hammerstein();
+    let effects = Effects { backlash: (w > 0.0).then_some(w), ..Effects::none() };
+    let pipe::Trace { model, u, y, states } = pipe::trace_with(&cfg, &effects, seed, &pipeline);
     let ts = cfg.ts;
-    let mut ctrl = Controller::new(&model, &pipeline.step_controller, ts).expect("controller");
-    let r = pipe::steps_sized(seed, ts, pipe::STEPS_S + pipeline.warmup_s, 2.0, pipeline.step_range_m);
-    let mut rig = Rig::new(&cfg, &Effects { backlash: (w > 0.0).then_some(w), ..Effects::none() }, seed + 1000).expect("rig");
-    rig.set_position(r[0]).expect("start position");
-    let (mut u, mut y, mut piston, mut gap, mut v) = (vec![], vec![], vec![], vec![], vec![]);
-    for &rk in &r {
-        let (yk, s) = (rig.output(), rig.state());
-        let uk = ctrl.step(rk, yk);
-        u.push(uk);
-        y.push(yk);
-        piston.push(s.x);
-        gap.push(s.x_load - s.x);
-        v.push(s.v);
-        rig.step(uk);
-    }
-    let k0 = (pipeline.warmup_s / ts).round() as usize;
-    let (u, y, piston, gap, v) = (&u[k0..], &y[k0..], &piston[k0..], &gap[k0..], &v[k0..]);
+    let (u, y) = (&u[..], &y[..]);
+    let piston: Vec<f64> = states.iter().map(|s| s.x).collect();
+    let gap: Vec<f64> = states.iter().map(|s| s.x_load - s.x).collect();
+    let v: Vec<f64> = states.iter().map(|s| s.v).collect();
     let n = y.len();
     let h = 0.5 * w;
     let share = |f: &dyn Fn(f64) -> bool| 100.0 * gap.iter().filter(|&&g| f(g)).count() as f64 / n as f64;
@@ -74,5 +60,5 @@ fn main() {
         let p = plain.predict(u, target, K);
         1e3 * ((SKIP..n).map(|k| (target[k] - p[k]).powi(2)).sum::<f64>() / (n - SKIP) as f64).sqrt()
     };
-    println!("plain model, 0.5 s-ahead RMS: the measured load {:.2} mm, the piston {:.2} mm", rms(y), rms(piston));
+    println!("plain model, 0.5 s-ahead RMS: the measured load {:.2} mm, the piston {:.2} mm", rms(y), rms(&piston));
 }

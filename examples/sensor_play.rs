@@ -18,10 +18,8 @@
 #[allow(dead_code)]
 mod pipe;
 
-use epa::control::Controller;
 use epa::model::augmented::{AugmentedModel, Effect};
-use epa::model::Plant;
-use epa::rig::{Effects, Rig};
+use epa::rig::Effects;
 
 /// Samples left out at the start (the predictors' history).
 const SKIP: usize = 100;
@@ -32,25 +30,13 @@ fn main() {
     let w: f64 = args.get(1).map_or(0.002, |s| s.parse().expect("W_M: the play in m"));
     let cfg = pipe::rig_config();
     let pipeline = pipe::Pipeline::rich(&cfg);
-    let model = pipe::record_with(&cfg, &Effects::none(), seed, &pipeline).model.hammerstein();
-    let ts = cfg.ts;
-    let mut ctrl = Controller::new(&model, &pipeline.step_controller, ts).expect("controller");
-    let r = pipe::steps_sized(seed, ts, pipe::STEPS_S + pipeline.warmup_s, 2.0, pipeline.step_range_m);
     let effects = Effects { sensor_backlash: (w > 0.0).then_some(w), ..Effects::none() };
-    let mut rig = Rig::new(&cfg, &effects, seed + 1000).expect("rig");
-    rig.set_position(r[0]).expect("start position");
-    let (mut u, mut y, mut load, mut reading) = (vec![], vec![], vec![], vec![]);
-    for &rk in &r {
-        let (yk, s) = (rig.output(), rig.state());
-        let uk = ctrl.step(rk, yk);
-        u.push(uk);
-        y.push(yk);
-        load.push(s.x_load);
-        reading.push(s.y_clean);
-        rig.step(uk);
-    }
-    let k0 = (pipeline.warmup_s / ts).round() as usize;
-    let (u, y, load, reading) = (&u[k0..], &y[k0..], &load[k0..], &reading[k0..]);
+    let pipe::Trace { model, u, y, states } = pipe::trace_with(&cfg, &effects, seed, &pipeline);
+    let ts = cfg.ts;
+    let (u, y) = (&u[..], &y[..]);
+    let load: Vec<f64> = states.iter().map(|s| s.x_load).collect();
+    let reading: Vec<f64> = states.iter().map(|s| s.y_clean).collect();
+    let (load, reading) = (&load[..], &reading[..]);
     let n = y.len();
     let with_play = |play: f64| AugmentedModel {
         base: model.clone(),

@@ -11,10 +11,8 @@
 mod pipe;
 
 use epa::control::{closed_loop, Controller};
-use epa::model::augmented::AugmentedModel;
 use epa::model::mode::{spring_frequency, ModeShift};
 use epa::model::Hammerstein;
-use epa::recording::Recording;
 use epa::rig::{Effects, Rig, RigConfig};
 use rayon::prelude::*;
 
@@ -23,18 +21,6 @@ const SKIP: usize = 300;
 
 fn identified(cfg: &RigConfig, seed: u64) -> Hammerstein {
     pipe::identify_rig(cfg, &Effects::none(), seed, &pipe::Pipeline::rich(cfg).ident).hammerstein()
-}
-
-/// Steady velocity of `m` at 2.5 V, m/s.
-fn velocity(m: &Hammerstein, ts: f64) -> f64 {
-    let y = AugmentedModel { base: m.clone(), ts, effects: vec![] }.simulate(&[2.5; 100], 0.0);
-    (y[99] - y[69]) / (30.0 * ts)
-}
-
-fn rms_mm(m: &Hammerstein, ts: f64, rec: &Recording) -> f64 {
-    let p = AugmentedModel { base: m.clone(), ts, effects: vec![] }.predict(&rec.u, &rec.y, K);
-    let n = rec.y.len() - SKIP;
-    1e3 * ((SKIP..rec.y.len()).map(|k| (rec.y[k] - p[k]).powi(2)).sum::<f64>() / n as f64).sqrt()
 }
 
 fn main() {
@@ -66,7 +52,7 @@ fn main() {
                 let mut m = m600.clone();
                 m.arx = shift.arx(1.0, k);
                 m.arx.b.iter_mut().for_each(|b| *b *= g);
-                (rms_mm(&m, ts, &rec), k, g)
+                (pipe::rms_mm(&m, ts, &rec, K, SKIP), k, g)
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .unwrap();
@@ -75,9 +61,9 @@ fn main() {
             p / 1e3,
             spring_frequency(&own.arx, ts).unwrap_or(f64::NAN),
             (p / 6.0e5).sqrt() * w600,
-            velocity(&own, ts),
-            rms_mm(&own, ts, &rec),
-            rms_mm(&m600, ts, &rec),
+            pipe::steady_velocity(&own, ts),
+            pipe::rms_mm(&own, ts, &rec, K, SKIP),
+            pipe::rms_mm(&m600, ts, &rec, K, SKIP),
             best
         );
     }

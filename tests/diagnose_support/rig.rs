@@ -11,9 +11,10 @@
 use epa::control::{closed_loop, Controller, ControllerSpec, Mode, PoleSpec};
 use epa::diagnose::{diagnose, Options, Outcome};
 use epa::ident::{identify, record_closed_loop, Excitation, IdentConfig, PositionHold};
-use epa::model::ModelFile;
+use epa::model::augmented::AugmentedModel;
+use epa::model::{Hammerstein, ModelFile, Plant};
 use epa::recording::Recording;
-use epa::rig::{Effects, Rig, RigConfig};
+use epa::rig::{Effects, Rig, RigConfig, RigState};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -152,6 +153,50 @@ pub fn record_with(cfg: &RigConfig, effects: &Effects, seed: u64, pipeline: &Pip
     let mut steps = closed_loop(&mut rig, &mut ctrl, &r);
     drop_start(&mut steps, (pipeline.warmup_s / cfg.ts).round() as usize);
     Case { model, steps }
+}
+
+/// The step test of [`record_with`], stepped here so that the rig's state can be read along it.
+pub struct Trace {
+    /// The model identified on the healthy rig.
+    pub model: Hammerstein,
+    /// Per recorded sample (after the warm-up): the command, the reading, and the rig's state
+    /// when it was read.
+    pub u: Vec<f64>,
+    pub y: Vec<f64>,
+    pub states: Vec<RigState>,
+}
+
+/// [`record_with`]'s step test with the rig's state at every sample (for the physics examples).
+pub fn trace_with(cfg: &RigConfig, effects: &Effects, seed: u64, pipeline: &Pipeline) -> Trace {
+    let model = identify_rig(cfg, &Effects::none(), seed, &pipeline.ident).hammerstein();
+    let mut ctrl = Controller::new(&model, &pipeline.step_controller, cfg.ts).expect("controller");
+    let r = steps_sized(seed, cfg.ts, STEPS_S + pipeline.warmup_s, 2.0, pipeline.step_range_m);
+    let mut rig = Rig::new(cfg, effects, seed + 1000).expect("rig");
+    rig.set_position(r[0]).unwrap();
+    let (mut u, mut y, mut states) = (vec![], vec![], vec![]);
+    for &rk in &r {
+        let yk = rig.output();
+        states.push(rig.state());
+        let uk = ctrl.step(rk, yk);
+        u.push(uk);
+        y.push(yk);
+        rig.step(uk);
+    }
+    let k0 = (pipeline.warmup_s / cfg.ts).round() as usize;
+    Trace { model, u: u.split_off(k0), y: y.split_off(k0), states: states.split_off(k0) }
+}
+
+/// Steady velocity of `m` at 2.5 V, m/s (the physics examples' measure of the velocity gain).
+pub fn steady_velocity(m: &Hammerstein, ts: f64) -> f64 {
+    let y = AugmentedModel { base: m.clone(), ts, effects: vec![] }.simulate(&[2.5; 100], 0.0);
+    (y[99] - y[69]) / (30.0 * ts)
+}
+
+/// The plain model's `k`-step-ahead RMS on `rec`, mm, without its first `skip` samples.
+pub fn rms_mm(m: &Hammerstein, ts: f64, rec: &Recording, k: usize, skip: usize) -> f64 {
+    let p = AugmentedModel { base: m.clone(), ts, effects: vec![] }.predict(&rec.u, &rec.y, k);
+    let n = rec.y.len() - skip;
+    1e3 * ((skip..rec.y.len()).map(|t| (rec.y[t] - p[t]).powi(2)).sum::<f64>() / n as f64).sqrt()
 }
 
 pub fn run(case: &Case, seed: u64) -> Outcome {
