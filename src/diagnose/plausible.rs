@@ -29,7 +29,7 @@ pub fn implausible(p: &Problem, joint: &Stage, e: &Effect) -> Option<String> {
 /// longer in a slower mode).
 fn not_a_change(p: &Problem, joint: &Stage, at_s: f64, mass_factor: f64) -> Option<String> {
     let at = ((at_s / p.ts).round() as usize).min(p.y.len());
-    let moving: Vec<bool> = super::signals::velocity(p.y, p.ts).iter().map(|v| v.abs() > p.ctx.v_rest).collect();
+    let moving = moving_samples(p);
     let before_moving = moving[..at].iter().filter(|&&m| m).count() as f64;
     let all_moving = moving.iter().filter(|&&m| m).count() as f64;
     let share = before_moving / all_moving.max(1.0);
@@ -58,6 +58,11 @@ fn not_a_change(p: &Problem, joint: &Stage, at_s: f64, mass_factor: f64) -> Opti
             100.0 * heavier_throughout / as_fitted.max(1e-300)
         )
     })
+}
+
+/// Which samples of the recording move (measured velocity above the rest threshold).
+fn moving_samples(p: &Problem) -> Vec<bool> {
+    super::signals::velocity(p.y, p.ts).iter().map(|v| v.abs() > p.ctx.v_rest).collect()
 }
 
 /// The share of the recording's moving samples a load change needs before it.
@@ -103,7 +108,7 @@ fn softer_not_throughout(p: &Problem, joint: &Stage) -> Option<String> {
     let n = p.y.len();
     let s = p.fit_rows.first().copied().unwrap_or(0).min(p.val_idx.first().copied().unwrap_or(0));
     let mid = s + (n - s) / 2;
-    let moving: Vec<bool> = super::signals::velocity(p.y, p.ts).iter().map(|v| v.abs() > p.ctx.v_rest).collect();
+    let moving = moving_samples(p);
     let all_moving = moving[s..].iter().filter(|&&m| m).count().max(1) as f64;
     let first_share = moving[s..mid].iter().filter(|&&m| m).count() as f64 / all_moving;
     if first_share < MIN_MOTION_BEFORE_CHANGE || 1.0 - first_share < MIN_MOTION_BEFORE_CHANGE {
