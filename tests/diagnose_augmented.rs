@@ -399,6 +399,32 @@ fn breakaway_charge_is_play_on_the_integrated_flow() {
     assert_relative_eq!(y[61] - y[60], -k * TS, max_relative = 1e-9);
 }
 
+/// Why a play and a friction charge are hard to tell apart on a flow-controlled cylinder: on an
+/// integrator (velocity = K · flow), a play of width W on the travel and a charge of W / (2K) on
+/// the integrated flow are one operator (the play of X = ∫flow, scaled by K), whatever the input.
+/// A velocity lag parts them: the charge's excess flow still has to pass the lag, while behind a
+/// play the piston has been moving all along.
+#[test]
+fn a_play_on_the_travel_is_a_charge_on_the_flow_of_an_integrator() {
+    let (k, w) = (0.08, 0.002);
+    let charge = |c: f64| Effect::CoulombFriction { kinetic_v: 0.0, breakaway_v: 0.0, breakaway_charge_v_s: c, stick_velocity_m_s: 0.002 };
+    let u = input(3000);
+    let by_play = aug(integrator(k), vec![Effect::Backlash { play_m: w }]).simulate(&u, 0.1);
+    let by_charge = aug(integrator(k), vec![charge(w / (2.0 * k))]).simulate(&u, 0.1);
+    let travel = integrator(k).simulate(&u, 0.1);
+    let reversals = travel.windows(3).filter(|s| (s[1] - s[0]) * (s[2] - s[1]) < 0.0).count();
+    assert!(reversals >= 10, "the input must reverse the motion often: {reversals}");
+    assert_all_close(&by_charge, &by_play, 1e-12);
+    // Against a hand-written play of the plain integrator's travel, too.
+    assert_all_close(&by_play, &play(&travel, w), 1e-12);
+    // With a velocity lag the two differ by a good part of the play.
+    let lagged = Hammerstein::new(DeadZone::identity(), Arx::new(vec![-1.8, 0.8], vec![0.2 * k * TS], 1).unwrap()).unwrap();
+    let a = aug(lagged.clone(), vec![Effect::Backlash { play_m: w }]).simulate(&u, 0.1);
+    let b = aug(lagged, vec![charge(w / (2.0 * k))]).simulate(&u, 0.1);
+    let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    assert!(worst > 0.2 * w, "a velocity lag should part play and charge: {worst}");
+}
+
 #[test]
 fn every_effect_is_predicted_exactly_on_its_own_noise_free_data() {
     let all = vec![

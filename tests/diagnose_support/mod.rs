@@ -14,10 +14,13 @@ pub const TS: f64 = 0.01;
 pub const U_MAX: f64 = 5.0;
 pub const NOISE: f64 = 2e-5;
 
+/// The steady velocity of [`truth_base`] per unit of dead-zone output (m/s per V).
+pub const TRUTH_VELOCITY_GAIN: f64 = 0.06;
+
 /// A pneumatic-like plant: dead-zone, velocity lag 60 ms, 0.06 m/s per V.
 pub fn truth_base() -> Hammerstein {
     let p: f64 = (-TS / 0.06).exp();
-    let k = 0.06;
+    let k = TRUTH_VELOCITY_GAIN;
     let g = (1.0 - p) * k * TS;
     Hammerstein::new(
         DeadZone::new(-0.9, 0.7, 0.95, 1.05).unwrap(),
