@@ -54,12 +54,19 @@ struct Args {
     /// Step sizes of the step test, mm (the proofs use 30,120).
     #[arg(long, value_delimiter = ',', default_value = "30,120")]
     steps_mm: Vec<f64>,
+    /// A sine reference instead of the steps: AMPLITUDE_MM,FREQUENCY_HZ about 250 mm (slow
+    /// reversals, which a play needs and a step test lacks; not what the proofs use).
+    #[arg(long, value_delimiter = ',')]
+    sine: Vec<f64>,
     /// Only these candidates (§7 names, comma-separated); all when empty.
     #[arg(long, value_delimiter = ',')]
     candidates: Vec<String>,
     /// Also print the rejected candidates and why.
     #[arg(long)]
     rejected: bool,
+    /// Also print each finding's score and derived numbers (travel equivalents, gains).
+    #[arg(long)]
+    derived: bool,
     /// Also print the diagnosis' plain-language summary (what `epa diagnose` prints).
     #[arg(long)]
     summary: bool,
@@ -98,6 +105,14 @@ fn report(case: &str, seed: u64, d: &Diagnosis, a: &Args) -> String {
             f.fit_before[1].nrmse_fit_pct,
             f.fit_after[1].nrmse_fit_pct
         );
+        if a.derived {
+            s += &format!(
+                "    ΔBIC {:.1}, residual RMS −{:.1} %; derived: {}\n",
+                f.score.delta_bic,
+                100.0 * f.score.rel_improvement,
+                params(&f.derived)
+            );
+        }
     }
     if a.rejected {
         for r in &d.rejected {
@@ -122,6 +137,14 @@ fn main() {
         std::process::exit(2);
     }
     pipeline.step_range_m = (1e-3 * a.steps_mm[0], 1e-3 * a.steps_mm[1]);
+    match a.sine[..] {
+        [] => {}
+        [amp, hz] if amp > 0.0 && amp <= 200.0 && hz > 0.0 => pipeline.sine = Some((1e-3 * amp, hz)),
+        _ => {
+            eprintln!("--sine: expected AMPLITUDE_MM,FREQUENCY_HZ with 0 < AMPLITUDE_MM <= 200 and FREQUENCY_HZ > 0 (got {:?})", a.sine);
+            std::process::exit(2);
+        }
+    }
     let mut jobs = vec![];
     for case in a.effects.split(';').map(str::trim) {
         let mut effects = Effects::none();
@@ -135,8 +158,12 @@ fn main() {
         }
         jobs.extend(a.seeds.iter().map(|&seed| (case.to_string(), effects.clone(), seed)));
     }
+    let test = match pipeline.sine {
+        None => "step test".to_string(),
+        Some((amp, hz)) => format!("sine ±{:.0} mm at {hz} Hz", 1e3 * amp),
+    };
     println!(
-        "rig {:?}, ARX na = {} nb = {}, step test PP ζ = 1 ωn = {} rad/s after {} s of warm-up, horizon {} s",
+        "rig {:?}, ARX na = {} nb = {}, {test} PP ζ = 1 ωn = {} rad/s after {} s of warm-up, horizon {} s",
         a.rig, a.na, a.nb, a.wn, a.warmup, a.horizon
     );
     let rows: Vec<String> = jobs

@@ -86,12 +86,15 @@ pub struct Pipeline {
     pub warmup_s: f64,
     /// Step sizes of the step test, m.
     pub step_range_m: (f64, f64),
+    /// Instead of the steps, a sine about 0.25 m: (amplitude m, frequency Hz). Exploratory only
+    /// (`diagnose_explore --sine`): what a play needs, slow reversals, which a step test lacks.
+    pub sine: Option<(f64, f64)>,
 }
 
 impl Pipeline {
     /// The proofs' pipeline on `cfg`: [`ident_config`], [`step_controller`], no warm-up.
     pub fn proofs(cfg: &RigConfig) -> Self {
-        Pipeline { ident: ident_config(), step_controller: step_controller(cfg), warmup_s: 0.0, step_range_m: STEP_RANGE_M }
+        Pipeline { ident: ident_config(), step_controller: step_controller(cfg), warmup_s: 0.0, step_range_m: STEP_RANGE_M, sine: None }
     }
 
     /// The richer model of the valve-saturation proof: fifth-order ARX with five B taps, and
@@ -105,6 +108,18 @@ impl Pipeline {
     /// 3.96 V) and misnamed as a dead time on a third.
     pub fn rich(cfg: &RigConfig) -> Self {
         Pipeline { ident: IdentConfig { na: 5, nb: 5, ..ident_config() }, warmup_s: RICH_WARMUP_S, ..Pipeline::proofs(cfg) }
+    }
+
+    /// The reference of the recorded test and its warm-up: the steps, or the sine.
+    pub fn reference(&self, seed: u64, ts: f64) -> Vec<f64> {
+        let duration = STEPS_S + self.warmup_s;
+        match self.sine {
+            None => steps_sized(seed, ts, duration, 2.0, self.step_range_m),
+            Some((amp, hz)) => {
+                let n = (duration / ts).round() as usize;
+                (0..n).map(|k| 0.25 + amp * (std::f64::consts::TAU * hz * k as f64 * ts).sin()).collect()
+            }
+        }
     }
 }
 
@@ -147,7 +162,7 @@ pub fn identify_rig(cfg: &RigConfig, effects: &Effects, seed: u64, ident: &Ident
 pub fn record_with(cfg: &RigConfig, effects: &Effects, seed: u64, pipeline: &Pipeline) -> Case {
     let model = identify_rig(cfg, &Effects::none(), seed, &pipeline.ident);
     let mut ctrl = Controller::new(&model.hammerstein(), &pipeline.step_controller, model.ts).expect("controller");
-    let r = steps_sized(seed, cfg.ts, STEPS_S + pipeline.warmup_s, 2.0, pipeline.step_range_m);
+    let r = pipeline.reference(seed, cfg.ts);
     let mut rig = Rig::new(cfg, effects, seed + 1000).expect("rig");
     rig.set_position(r[0]).unwrap();
     let mut steps = closed_loop(&mut rig, &mut ctrl, &r);
@@ -170,7 +185,7 @@ pub struct Trace {
 pub fn trace_with(cfg: &RigConfig, effects: &Effects, seed: u64, pipeline: &Pipeline) -> Trace {
     let model = identify_rig(cfg, &Effects::none(), seed, &pipeline.ident).hammerstein();
     let mut ctrl = Controller::new(&model, &pipeline.step_controller, cfg.ts).expect("controller");
-    let r = steps_sized(seed, cfg.ts, STEPS_S + pipeline.warmup_s, 2.0, pipeline.step_range_m);
+    let r = pipeline.reference(seed, cfg.ts);
     let mut rig = Rig::new(cfg, effects, seed + 1000).expect("rig");
     rig.set_position(r[0]).unwrap();
     let (mut u, mut y, mut states) = (vec![], vec![], vec![]);
