@@ -11,7 +11,8 @@
 //! estimates of it — "on the face" (the reading moves more than 0.1 mm in a sample: the load
 //! is on the face that drags it; otherwise the offset stays) and "…, and moving where the model
 //! moves fast" (inside the gap the offset follows the model's own step where that exceeds
-//! 20 mm/s). Backs README's "Not yet on the rig".
+//! 20 mm/s); and two that move the offset by the model's noise-free free-run steps instead, as a
+//! friction charge's state moves. Backs README's "Not yet on the rig".
 //!
 //! `cargo run --release --example sensor_play -- [SEED] [W_M]`
 #[path = "../tests/diagnose_support/rig.rs"]
@@ -94,6 +95,16 @@ fn main() {
             moved.clamp(-h, h)
         });
     }
+    // The offset moved by the model's own free-run steps (noise-free, like the state of a friction
+    // charge), and the same snapped to the face whenever the reading moves.
+    let free = with_play(0.0).simulate(u, y[0]);
+    let (mut by_free, mut by_free_snap) = (vec![0.0; n], vec![0.0; n]);
+    for t in 1..n {
+        let step = free[t] - free[t - 1];
+        by_free[t] = (by_free[t - 1] + step).clamp(-h, h);
+        let d = y[t] - y[t - 1];
+        by_free_snap[t] = if d > 1e-4 { h } else if d < -1e-4 { -h } else { (by_free_snap[t - 1] + step).clamp(-h, h) };
+    }
     let from_offset = |off: &[f64], k: usize| -> f64 {
         let se: f64 = (SKIP..n)
             .map(|t| {
@@ -117,6 +128,8 @@ fn main() {
         ("the true offset", &truth),
         ("on the face", &on_face),
         ("on the face, and moving where the model moves fast", &with_model),
+        ("the free run's steps", &by_free),
+        ("the free run's steps, on the face when the reading moves", &by_free_snap),
     ] {
         let mut line = format!("  from {name} (its RMS error {:.3} mm):", off_err(off));
         for k in [1usize, 5, 10, 20, 50] {
