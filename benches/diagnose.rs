@@ -22,7 +22,10 @@ fn main() {
     let model = id.model_file("bench");
     let spec = ControllerSpec { poles: PoleSpec { zeta: 1.0, wn: 12.0 }, ..ControllerSpec::default() };
     let mut ctrl = Controller::new(&id.model, &spec, cfg.ts).expect("controller");
-    let levels = [0.25, 0.33, 0.2, 0.3, 0.15, 0.28, 0.36, 0.22, 0.3, 0.18, 0.26, 0.34, 0.24, 0.16, 0.3, 0.2, 0.27, 0.35, 0.21, 0.29];
+    let levels = [
+        0.25, 0.33, 0.2, 0.3, 0.15, 0.28, 0.36, 0.22, 0.3, 0.18, 0.26, 0.34, 0.24, 0.16, 0.3, 0.2, 0.27, 0.35, 0.21,
+        0.29,
+    ];
     let r: Vec<f64> = (0..n).map(|k| levels[(k / 200) % levels.len()]).collect();
     let mut rig = Rig::new(&cfg, &effects, 2).expect("rig");
     rig.set_position(r[0]).unwrap();

@@ -27,7 +27,19 @@ fn main() {
         step_run(&cfg, &ctrl, Mode::Ffidz, cfg.rig.load_kg, 0.1).expect("step run");
     }
     let one = t0.elapsed().as_secs_f64() / n as f64;
-    println!("epa experiment (no file output): best {:.3} s, median {:.3} s over {} runs (target < 5 s)", times[0], times[times.len() / 2], times.len());
-    println!("one 3 s closed-loop step run on the rig: {:.2} ms ({:.0}× faster than real time)", one * 1e3, cfg.run_s / one);
-    println!("experiment / step run = {:.0} (the experiment makes 23 step runs + a 60 s identification)", times[0] / one);
+    println!(
+        "epa experiment (no file output): best {:.3} s, median {:.3} s over {} runs (target < 5 s)",
+        times[0],
+        times[times.len() / 2],
+        times.len()
+    );
+    println!(
+        "one 3 s closed-loop step run on the rig: {:.2} ms ({:.0}× faster than real time)",
+        one * 1e3,
+        cfg.run_s / one
+    );
+    println!(
+        "experiment / step run = {:.0} (the experiment makes 23 step runs + a 60 s identification)",
+        times[0] / one
+    );
 }

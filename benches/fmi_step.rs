@@ -26,10 +26,7 @@ const H: f64 = 0.01;
 const REPEATS: usize = 3;
 
 fn steps() -> u64 {
-    std::env::var("EPA_BENCH_STEPS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(5_000_000)
+    std::env::var("EPA_BENCH_STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(5_000_000)
 }
 
 #[repr(C)]
@@ -58,10 +55,7 @@ struct Timing {
 
 fn time_per_step(n: u64, mut f: impl FnMut(u64)) -> Timing {
     f(n.min(10_000)); // warm-up
-    let mut best = Timing {
-        wall: f64::INFINITY,
-        cpu: f64::INFINITY,
-    };
+    let mut best = Timing { wall: f64::INFINITY, cpu: f64::INFINITY };
     for _ in 0..REPEATS {
         let (t, c) = (Instant::now(), thread_cpu());
         f(n);
@@ -94,10 +88,7 @@ fn loop_config(
 
 /// The master over a fresh pair of instances, n steps.
 fn master_run(ctrl: &Fmu, plant: &Fmu, cfg: &MasterConfig) {
-    let insts = vec![
-        ctrl.instantiate(ctrl.name()).unwrap(),
-        plant.instantiate(plant.name()).unwrap(),
-    ];
+    let insts = vec![ctrl.instantiate(ctrl.name()).unwrap(), plant.instantiate(plant.name()).unwrap()];
     let mut m = Master::new(insts, cfg).unwrap();
     m.run(|row| {
         black_box(row);
@@ -110,11 +101,7 @@ fn master_run(ctrl: &Fmu, plant: &Fmu, cfg: &MasterConfig) {
 fn raw_run(ctrl: &Fmu, plant: &Fmu, n: u64) {
     let mut c = ctrl.instantiate("c").unwrap();
     let mut p = plant.instantiate("p").unwrap();
-    let (cr, cy, cu) = (
-        c.variable("r").unwrap().vr,
-        c.variable("y").unwrap().vr,
-        c.variable("u").unwrap().vr,
-    );
+    let (cr, cy, cu) = (c.variable("r").unwrap().vr, c.variable("y").unwrap().vr, c.variable("u").unwrap().vr);
     let (pu, py) = (p.variable("u").unwrap().vr, p.variable("y").unwrap().vr);
     c.initialize(0.0, None).unwrap();
     p.initialize(0.0, None).unwrap();
@@ -144,11 +131,7 @@ fn native_run(n: u64) {
 }
 
 /// The native equivalent of the Epa FMU pair (controller and plant from their start values).
-fn native_epa_run(
-    mut ctrl: epa::control::Controller,
-    mut plant: epa::model::HammersteinSim,
-    n: u64,
-) {
+fn native_epa_run(mut ctrl: epa::control::Controller, mut plant: epa::model::HammersteinSim, n: u64) {
     use epa::model::Plant;
     let r = black_box(0.1);
     for _ in 0..n {
@@ -160,16 +143,8 @@ fn native_epa_run(
 }
 
 fn row(name: &str, t: Timing, native: Timing, peer: Option<Timing>) {
-    let vs_peer = peer
-        .map(|p| format!("{:>7.2}", t.cpu / p.cpu))
-        .unwrap_or_else(|| "      -".into());
-    println!(
-        "{name:<50} {:>8.1} {:>8.1} {:>9.2} {:>8.1} {vs_peer}",
-        t.wall,
-        t.cpu,
-        1e3 / t.cpu,
-        t.cpu / native.cpu
-    );
+    let vs_peer = peer.map(|p| format!("{:>7.2}", t.cpu / p.cpu)).unwrap_or_else(|| "      -".into());
+    println!("{name:<50} {:>8.1} {:>8.1} {:>9.2} {:>8.1} {vs_peer}", t.wall, t.cpu, 1e3 / t.cpu, t.cpu / native.cpu);
 }
 
 /// `<target dir>/fmu`, where ./fmu-build/build.sh writes the FMUs: the target directory is the
@@ -204,9 +179,7 @@ fn c_host(dir: &Path, n: u64) -> Option<Timing> {
         .output()
         .ok()?;
     let text = String::from_utf8_lossy(&out.stdout);
-    let mut it = text
-        .split_whitespace()
-        .filter_map(|x| x.parse::<f64>().ok());
+    let mut it = text.split_whitespace().filter_map(|x| x.parse::<f64>().ok());
     match (out.status.success(), it.next(), it.next()) {
         (true, Some(wall), Some(cpu)) => Some(Timing { wall, cpu }),
         _ => {
@@ -219,18 +192,10 @@ fn c_host(dir: &Path, n: u64) -> Option<Timing> {
 fn main() {
     let n = steps();
     println!("fmi_step: one closed-loop step = controller + plant exchange + 2 x fmi2DoStep; {n} steps per run, best of {REPEATS}");
-    println!(
-        "{:<50} {:>8} {:>8} {:>9} {:>8} {:>7}",
-        "case", "wall ns", "cpu ns", "M steps/s", "x native", "x peer"
-    );
+    println!("{:<50} {:>8} {:>8} {:>9} {:>8} {:>7}", "case", "wall ns", "cpu ns", "M steps/s", "x native", "x peer");
     println!("(x native: against (c); x peer: against the C host loop for (a), the native Epa loop for (b))");
     let native = time_per_step(n, native_run);
-    row(
-        "(c) native Rust P + integrator (no FMI)",
-        native,
-        native,
-        None,
-    );
+    row("(c) native Rust P + integrator (no FMI)", native, native, None);
 
     // (FMI step of the C pair via the Rust master, FMI step of the Epa pair, native Epa step).
     let (mut c_master, mut epa_master, mut epa_native) = (None, None, None);
@@ -245,72 +210,32 @@ fn main() {
                 row("(a) C FMUs, C host loop (peer)", p, native, peer);
             }
             let raw = time_per_step(n, |n| raw_run(&ctrl, &plant, n));
-            row(
-                "(a) C FMUs, hand-written Rust Instance calls",
-                raw,
-                native,
-                peer,
-            );
+            row("(a) C FMUs, hand-written Rust Instance calls", raw, native, peer);
             let cfg = loop_config("CController", "CPlant", n, Some(vec![]), vec![]);
             let m = time_per_step(n, |n| {
-                master_run(
-                    &ctrl,
-                    &plant,
-                    &MasterConfig {
-                        stop: Some(n as f64 * H),
-                        ..cfg.clone()
-                    },
-                )
+                master_run(&ctrl, &plant, &MasterConfig { stop: Some(n as f64 * H), ..cfg.clone() })
             });
-            row(
-                "(a) C FMUs, Rust Master (Gauss-Seidel, no record)",
-                m,
-                native,
-                peer,
-            );
+            row("(a) C FMUs, Rust Master (Gauss-Seidel, no record)", m, native, peer);
             c_master = Some(m);
             let cfg = loop_config("CController", "CPlant", n, None, vec![]);
             let m = time_per_step(n, |n| {
-                master_run(
-                    &ctrl,
-                    &plant,
-                    &MasterConfig {
-                        stop: Some(n as f64 * H),
-                        ..cfg.clone()
-                    },
-                )
+                master_run(&ctrl, &plant, &MasterConfig { stop: Some(n as f64 * H), ..cfg.clone() })
             });
-            row(
-                "(a) C FMUs, Rust Master (recording time,r,u,y)",
-                m,
-                native,
-                peer,
-            );
+            row("(a) C FMUs, Rust Master (recording time,r,u,y)", m, native, peer);
         }
     }
 
-    let fmu_dir = std::env::var_os("EPA_FMU_DIR")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(default_fmu_dir);
+    let fmu_dir = std::env::var_os("EPA_FMU_DIR").map(std::path::PathBuf::from).unwrap_or_else(default_fmu_dir);
     println!("Epa FMUs from {}", fmu_dir.display());
-    let (cp, pp) = (
-        fmu_dir.join("EpaController.fmu"),
-        fmu_dir.join("EpaPlant.fmu"),
-    );
+    let (cp, pp) = (fmu_dir.join("EpaController.fmu"), fmu_dir.join("EpaPlant.fmu"));
     if cp.is_file() && pp.is_file() {
         match (Fmu::load(&cp), Fmu::load(&pp)) {
             (Ok(ctrl), Ok(plant)) => {
                 let cfg = loop_config("EpaController", "EpaPlant", n, Some(vec![]), vec![]);
                 // Probe once so a refusal is reported instead of panicking inside the timer.
                 let probe = Master::new(
-                    vec![
-                        ctrl.instantiate("EpaController").unwrap(),
-                        plant.instantiate("EpaPlant").unwrap(),
-                    ],
-                    &MasterConfig {
-                        stop: Some(10.0 * H),
-                        ..cfg.clone()
-                    },
+                    vec![ctrl.instantiate("EpaController").unwrap(), plant.instantiate("EpaPlant").unwrap()],
+                    &MasterConfig { stop: Some(10.0 * H), ..cfg.clone() },
                 )
                 .and_then(|mut m| m.run(|_| {}));
                 match probe {
@@ -322,41 +247,18 @@ fn main() {
                                 None
                             }
                             Ok((c0, p0)) => {
-                                let t =
-                                    time_per_step(n, |n| native_epa_run(c0.clone(), p0.clone(), n));
-                                row(
-                                    "(b) native Rust RST + Hammerstein (no FMI)",
-                                    t,
-                                    native,
-                                    Some(t),
-                                );
+                                let t = time_per_step(n, |n| native_epa_run(c0.clone(), p0.clone(), n));
+                                row("(b) native Rust RST + Hammerstein (no FMI)", t, native, Some(t));
                                 epa_native = Some(t);
                                 Some(t)
                             }
                         };
                         let raw = time_per_step(n, |n| raw_run(&ctrl, &plant, n));
-                        row(
-                            "(b) Epa FMUs, hand-written Rust Instance calls",
-                            raw,
-                            native,
-                            peer,
-                        );
+                        row("(b) Epa FMUs, hand-written Rust Instance calls", raw, native, peer);
                         let m = time_per_step(n, |n| {
-                            master_run(
-                                &ctrl,
-                                &plant,
-                                &MasterConfig {
-                                    stop: Some(n as f64 * H),
-                                    ..cfg.clone()
-                                },
-                            )
+                            master_run(&ctrl, &plant, &MasterConfig { stop: Some(n as f64 * H), ..cfg.clone() })
                         });
-                        row(
-                            "(b) Epa FMUs, Rust Master (Gauss-Seidel, no record)",
-                            m,
-                            native,
-                            peer,
-                        );
+                        row("(b) Epa FMUs, Rust Master (Gauss-Seidel, no record)", m, native, peer);
                         epa_master = Some(m);
                     }
                 }
@@ -364,10 +266,7 @@ fn main() {
             (Err(e), _) | (_, Err(e)) => println!("(b) Epa FMUs: skipped: {e}"),
         }
     } else {
-        println!(
-            "(b) Epa FMUs: skipped, {} not built (./fmu-build/build.sh)",
-            fmu_dir.display()
-        );
+        println!("(b) Epa FMUs: skipped, {} not built (./fmu-build/build.sh)", fmu_dir.display());
     }
     summary(native, c_master, epa_master, epa_native);
 }
@@ -386,18 +285,12 @@ fn summary(native: Timing, c_master: Option<Timing>, epa_master: Option<Timing>,
     println!("targets (cpu time per closed-loop step):");
     let c_over = c_master.map(|m| m.cpu - native.cpu);
     if let (Some(m), Some(o)) = (c_master, c_over) {
-        println!(
-            "  C pair  : FMI step {:>7.1} ns - native {:>6.1} ns = FMI overhead {:>7.1} ns",
-            m.cpu, native.cpu, o
-        );
+        println!("  C pair  : FMI step {:>7.1} ns - native {:>6.1} ns = FMI overhead {:>7.1} ns", m.cpu, native.cpu, o);
     }
     let epa_over = match (epa_master, epa_native) {
         (Some(m), Some(n)) => {
             let o = m.cpu - n.cpu;
-            println!(
-                "  Epa pair: FMI step {:>7.1} ns - native {:>6.1} ns = FMI overhead {:>7.1} ns",
-                m.cpu, n.cpu, o
-            );
+            println!("  Epa pair: FMI step {:>7.1} ns - native {:>6.1} ns = FMI overhead {:>7.1} ns", m.cpu, n.cpu, o);
             Some(o)
         }
         _ => None,

@@ -15,8 +15,8 @@ use std::process::Command;
 use std::time::Instant;
 
 use epa::ident::{identify, record_closed_loop, Excitation, IdentConfig, Identification, PositionHold, PsoConfig};
-use epa::rig::{Effects, Rig, RigConfig};
 use epa::recording::Recording;
+use epa::rig::{Effects, Rig, RigConfig};
 
 const RUNS: usize = 15;
 
@@ -38,7 +38,11 @@ fn time_rust(rec: &Recording, cfg: &IdentConfig) -> (f64, Identification) {
 
 fn python() -> Option<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let candidates = [std::env::var_os("EPA_PYTHON").map(PathBuf::from), Some(root.join(".venv/bin/python")), Some("python3".into())];
+    let candidates = [
+        std::env::var_os("EPA_PYTHON").map(PathBuf::from),
+        Some(root.join(".venv/bin/python")),
+        Some("python3".into()),
+    ];
     candidates.into_iter().flatten().find(|p| {
         Command::new(p).args(["-c", "import numpy, pyswarms"]).output().map(|o| o.status.success()).unwrap_or(false)
     })
@@ -79,8 +83,10 @@ fn case(name: &str, rec: &Recording, cfg: IdentConfig, dir: &Path, py: Option<&P
         cfg.pso.particles,
         cfg.pso.iterations
     );
-    let (t_seq, id) = time_rust(&rec, &IdentConfig { pso: PsoConfig { parallel: false, ..cfg.pso.clone() }, ..cfg.clone() });
-    let (t_par, _) = time_rust(&rec, &IdentConfig { pso: PsoConfig { parallel: true, ..cfg.pso.clone() }, ..cfg.clone() });
+    let (t_seq, id) =
+        time_rust(&rec, &IdentConfig { pso: PsoConfig { parallel: false, ..cfg.pso.clone() }, ..cfg.clone() });
+    let (t_par, _) =
+        time_rust(&rec, &IdentConfig { pso: PsoConfig { parallel: true, ..cfg.pso.clone() }, ..cfg.clone() });
     let threads = rayon::current_num_threads();
     println!(
         "  rust (epa::ident)             {:8.2} ms median of {RUNS} (one thread, the default; {:.2} ms on {threads})  fit 1-step {:.3} %, {}-step {:.3} %  b_l {:.4} b_r {:.4} m_r {:.4}",

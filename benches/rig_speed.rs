@@ -29,10 +29,7 @@ fn closed_loop_sweep() -> f64 {
     let mut acc = 0.0;
     for load in [3.1, 5.2, 8.2, 13.4, 23.5] {
         for step in [0.025, 0.05, 0.1, 0.2, 0.1] {
-            let cfg = RigConfig {
-                x0_m: 0.1,
-                ..RigConfig::with_load(load)
-            };
+            let cfg = RigConfig { x0_m: 0.1, ..RigConfig::with_load(load) };
             let mut rig = Rig::new(&cfg, &Effects::none(), 2).unwrap();
             let r = 0.1 + step;
             let mut y_prev = rig.output();
@@ -71,15 +68,9 @@ fn bench(c: &mut Criterion) {
     }
     let mut g = c.benchmark_group("rig");
     g.sample_size(20);
-    g.bench_function("open_loop_60s", |b| {
-        b.iter(|| black_box(open_loop(black_box(&cfg), &Effects::none())))
-    });
-    g.bench_function("open_loop_60s_all_effects", |b| {
-        b.iter(|| black_box(open_loop(black_box(&cfg), &all)))
-    });
-    g.bench_function("closed_loop_25x5s", |b| {
-        b.iter(|| black_box(closed_loop_sweep()))
-    });
+    g.bench_function("open_loop_60s", |b| b.iter(|| black_box(open_loop(black_box(&cfg), &Effects::none()))));
+    g.bench_function("open_loop_60s_all_effects", |b| b.iter(|| black_box(open_loop(black_box(&cfg), &all))));
+    g.bench_function("closed_loop_25x5s", |b| b.iter(|| black_box(closed_loop_sweep())));
     g.finish();
 }
 

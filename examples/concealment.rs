@@ -72,7 +72,17 @@ fn refit(base: &Hammerstein, ts: f64, rec: &Recording) -> (Hammerstein, f64) {
 /// flatten by `c` per volt beyond each break point (`c < 0`: steepen): `(u − b) / (1 + c·|u − b|)`.
 fn curved(u: &[f64], b_l: f64, b_r: f64, c: f64) -> Vec<f64> {
     let bend = |d: f64| d / (1.0 + c * d.abs()).max(0.05);
-    u.iter().map(|&u| if u > b_r { b_r + bend(u - b_r) } else if u < b_l { b_l + bend(u - b_l) } else { u }).collect()
+    u.iter()
+        .map(|&u| {
+            if u > b_r {
+                b_r + bend(u - b_r)
+            } else if u < b_l {
+                b_l + bend(u - b_l)
+            } else {
+                u
+            }
+        })
+        .collect()
 }
 
 /// The plain model re-fitted with curved slopes (break points ±0.3 V, gain 0.6–1.6, curvature
@@ -143,7 +153,12 @@ fn candidates(name: &str, duration: f64) -> Vec<Effect> {
             for k in grid(0.0, 0.4, 5) {
                 for x in grid(0.0, 0.6, 3) {
                     for c in grid(0.0, 0.12, 4) {
-                        v.push(Effect::CoulombFriction { kinetic_v: k, breakaway_v: k + x, breakaway_charge_v_s: c, stick_velocity_m_s: 0.003 });
+                        v.push(Effect::CoulombFriction {
+                            kinetic_v: k,
+                            breakaway_v: k + x,
+                            breakaway_charge_v_s: c,
+                            stick_velocity_m_s: 0.003,
+                        });
                     }
                 }
             }
@@ -159,7 +174,10 @@ fn candidates(name: &str, duration: f64) -> Vec<Effect> {
             }
             v
         }
-        "supply_pressure_drift" => grid(-0.015, 0.005, 11).into_iter().map(|r| Effect::SupplyPressureDrift { pressure_rate_per_s: r }).collect(),
+        "supply_pressure_drift" => grid(-0.015, 0.005, 11)
+            .into_iter()
+            .map(|r| Effect::SupplyPressureDrift { pressure_rate_per_s: r })
+            .collect(),
         "valve_saturation" => grid(2.0, 5.0, 13).into_iter().map(|u| Effect::ValveSaturation { u_sat_v: u }).collect(),
         "dead_time" => grid(0.0, 0.05, 11).into_iter().map(|d| Effect::DeadTime { delay_s: d }).collect(),
         _ => unreachable!("no grid for {name}"),
@@ -176,7 +194,8 @@ fn main() {
         Some(other) => panic!("pipeline: `proofs` or `rich`, not `{other}`"),
     };
     if let Some(sizes) = args.get(2) {
-        let v: Vec<f64> = sizes.split(',').map(|x| x.parse::<f64>().expect("step sizes: MIN,MAX in mm") * 1e-3).collect();
+        let v: Vec<f64> =
+            sizes.split(',').map(|x| x.parse::<f64>().expect("step sizes: MIN,MAX in mm") * 1e-3).collect();
         assert!(v.len() == 2 && 0.0 < v[0] && v[0] < v[1], "step sizes: MIN,MAX in mm with 0 < MIN < MAX");
         pipeline.step_range_m = (v[0], v[1]);
     }

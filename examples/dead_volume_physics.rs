@@ -29,7 +29,9 @@ fn mid_stroke_stiffness_ratio(cfg: &RigConfig, extra: f64) -> f64 {
     let a_a = std::f64::consts::PI * 0.25 * cfg.bore_m * cfg.bore_m;
     let a_b = a_a - std::f64::consts::PI * 0.25 * cfg.rod_m * cfg.rod_m;
     let half = 0.5 * cfg.stroke_m;
-    let k = |e: f64| a_a * a_a / (cfg.dead_volume_a_m3 + e + a_a * half) + a_b * a_b / (cfg.dead_volume_b_m3 + e + a_b * half);
+    let k = |e: f64| {
+        a_a * a_a / (cfg.dead_volume_a_m3 + e + a_a * half) + a_b * a_b / (cfg.dead_volume_b_m3 + e + a_b * half)
+    };
     k(extra) / k(0.0)
 }
 
@@ -43,7 +45,14 @@ fn main() {
     println!("seed {seed}; the healthy model's air spring {w0:.1} rad/s, ζ = {z0:.2}; 0.5 s-ahead RMS on each volume's step test");
     println!(
         "{:>9} {:>19} {:>13} {:>10} {:>10} {:>10} {:>22} {:>22}",
-        "extra m³", "own spring (ζ)", "mid-stroke", "v(2.5 V)", "own model", "healthy", "spring at ωn, ζ kept", "spring at (ωn, ζ)"
+        "extra m³",
+        "own spring (ζ)",
+        "mid-stroke",
+        "v(2.5 V)",
+        "own model",
+        "healthy",
+        "spring at ωn, ζ kept",
+        "spring at (ωn, ζ)"
     );
     for extra in [0.0, 1e-4, 2e-4, 3e-4] {
         let fx = Effects { air_compressibility: (extra > 0.0).then_some(extra), ..Effects::none() };
@@ -63,7 +72,11 @@ fn main() {
             grid.par_iter().map(|&(w, z)| moved(w, z)).min_by(|a, b| a.0.total_cmp(&b.0)).unwrap()
         };
         let kept = best((0..=30).map(|i| ((0.4 + 0.02 * i as f64) * w0, z0)).collect());
-        let free = best((0..=30).flat_map(|i| (0..=12).map(move |j| ((0.4 + 0.02 * i as f64) * w0, z0 * (0.5 + 0.1 * j as f64)))).collect());
+        let free = best(
+            (0..=30)
+                .flat_map(|i| (0..=12).map(move |j| ((0.4 + 0.02 * i as f64) * w0, z0 * (0.5 + 0.1 * j as f64))))
+                .collect(),
+        );
         println!(
             "{:>9.0e} {:>9.1} rad/s ({:.2}) {:>7.1} rad/s {:>6.3} m/s {:>7.2} mm {:>7.2} mm {:>7.2} mm at {:>4.1} rad/s {:>7.2} mm at ({:.1}, {:.2})",
             extra,

@@ -76,7 +76,9 @@ fn rig(kind: RigKind) -> RigConfig {
     match kind {
         RigKind::Seals => pipe::rig_config(),
         RigKind::Default => RigConfig::default(),
-        RigKind::NoDry => RigConfig { coulomb_n: 0.0, stiction_n: 0.0, guide_friction_coeff: 0.0, ..pipe::rig_config() },
+        RigKind::NoDry => {
+            RigConfig { coulomb_n: 0.0, stiction_n: 0.0, guide_friction_coeff: 0.0, ..pipe::rig_config() }
+        }
     }
 }
 
@@ -170,7 +172,12 @@ fn main() {
         .par_iter()
         .map(|(case, effects, seed)| {
             let c = pipe::record_with(&cfg, effects, *seed, &pipeline);
-            let opts = Options { seed: *seed, long_horizon_s: a.horizon, candidates: a.candidates.clone(), ..Options::default() };
+            let opts = Options {
+                seed: *seed,
+                long_horizon_s: a.horizon,
+                candidates: a.candidates.clone(),
+                ..Options::default()
+            };
             match diagnose(&c.model, &c.steps, &opts, &|_| {}) {
                 Ok(o) => report(case, *seed, &o.diagnosis, &a),
                 Err(e) => format!("{case} · seed {seed}: diagnosis failed: {e}\n"),

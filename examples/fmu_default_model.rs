@@ -20,6 +20,13 @@ fn main() -> anyhow::Result<()> {
     ));
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("modelDescription").join("default_model.json");
     model.save(&path)?;
-    println!("wrote {}: A = {:?}, B = {:?}, nk = {}, dead-zone {:?}", path.display(), model.arx.a, model.arx.b, model.arx.nk, model.deadzone);
+    println!(
+        "wrote {}: A = {:?}, B = {:?}, nk = {}, dead-zone {:?}",
+        path.display(),
+        model.arx.a,
+        model.arx.b,
+        model.arx.nk,
+        model.deadzone
+    );
     Ok(())
 }

@@ -38,7 +38,8 @@ fn margins(d: &RstDesign, p: &Hammerstein, ts: f64) -> (f64, f64, f64, f64, f64,
     let b = p.arx.b_poly_delayed();
     let m = 0.5 * (p.deadzone.m_l + p.deadzone.m_r);
     let n = 20000;
-    let (mut mm, mut w_mm, mut gm, mut pm, mut dm, mut wc) = (f64::INFINITY, 0.0, f64::INFINITY, f64::INFINITY, f64::INFINITY, f64::NAN);
+    let (mut mm, mut w_mm, mut gm, mut pm, mut dm, mut wc) =
+        (f64::INFINITY, 0.0, f64::INFINITY, f64::INFINITY, f64::INFINITY, f64::NAN);
     let mut prev: Option<Complex<f64>> = None;
     for k in 1..=n {
         let w = std::f64::consts::PI / ts * k as f64 / n as f64;
@@ -83,7 +84,10 @@ fn describe(name: &str, p: &Hammerstein, ts: f64) {
         })
         .collect();
     let dz = p.deadzone;
-    println!("{name}: a {:.4?} b {:.3e} | dz bl {:.2} br {:.2} ml {:.2} mr {:.2} | poles {s:?}", p.arx.a, p.arx.b[0], dz.b_l, dz.b_r, dz.m_l, dz.m_r);
+    println!(
+        "{name}: a {:.4?} b {:.3e} | dz bl {:.2} br {:.2} ml {:.2} mr {:.2} | poles {s:?}",
+        p.arx.a, p.arx.b[0], dz.b_l, dz.b_r, dz.m_l, dz.m_r
+    );
 }
 
 /// The RST law of src/control with two switches: `clipped` memory (anti-windup, as the crate
@@ -209,7 +213,10 @@ fn main() -> anyhow::Result<()> {
         let (mm, gm, pm, dm, w, wc) = margins(&design, m, ts);
         let cl = poly::roots(&poly::add(
             &poly::mul(&m.arx.a_poly(), &design.f),
-            &poly::mul(&m.arx.b_poly_delayed(), &design.g.iter().map(|g| g * 0.5 * (m.deadzone.m_l + m.deadzone.m_r)).collect::<Vec<_>>()),
+            &poly::mul(
+                &m.arx.b_poly_delayed(),
+                &design.g.iter().map(|g| g * 0.5 * (m.deadzone.m_l + m.deadzone.m_r)).collect::<Vec<_>>(),
+            ),
         ))
         .unwrap();
         let maxr = cl.iter().map(|z| z.norm()).fold(0.0, f64::max);
@@ -247,7 +254,14 @@ fn main() -> anyhow::Result<()> {
             Ok(rig)
         };
         for (mode, clipped) in [(Mode::Ffidz, true), (Mode::Pp, true), (Mode::Ffidz, false)] {
-            let mut c = Rst { d: design.clone(), model: nominal.clone(), mode, clipped, u_mem: vec![0.0; design.f.len() - 1], y_mem: vec![base.y_start; design.g.len() - 1] };
+            let mut c = Rst {
+                d: design.clone(),
+                model: nominal.clone(),
+                mode,
+                clipped,
+                u_mem: vec![0.0; design.f.len() - 1],
+                y_mem: vec![base.y_start; design.g.len() - 1],
+            };
             let mut rig = mk_rig()?;
             let s = run(&mut rig, &mut |r, y| c.step(r, y), base.y_start, 0.2);
             show(&format!("rig, {mode}, {}", if clipped { "clipped memory" } else { "unclipped memory (windup)" }), &s);
@@ -260,7 +274,14 @@ fn main() -> anyhow::Result<()> {
         }
         for v in [0.05, 0.1, 0.2, 0.3] {
             // A ramp reference at v m/s (then held): is the oscillation there without saturation?
-            let mut c = Rst { d: design.clone(), model: nominal.clone(), mode: Mode::Ffidz, clipped: true, u_mem: vec![0.0; design.f.len() - 1], y_mem: vec![base.y_start; design.g.len() - 1] };
+            let mut c = Rst {
+                d: design.clone(),
+                model: nominal.clone(),
+                mode: Mode::Ffidz,
+                clipped: true,
+                u_mem: vec![0.0; design.f.len() - 1],
+                y_mem: vec![base.y_start; design.g.len() - 1],
+            };
             let mut rig = mk_rig()?;
             let (mut u, mut n_sat, mut rev) = (vec![], 0, 0);
             for k in 0..300 {
@@ -269,8 +290,14 @@ fn main() -> anyhow::Result<()> {
                 let y = rig.output();
                 let uk = c.step(r, y);
                 if t >= 0.6 && t < 0.5 + 0.2 / v {
-                    if uk.abs() >= 4.999 { n_sat += 1; }
-                    if let Some(&p) = u.last() { if f64::signum(p) != uk.signum() { rev += 1; } }
+                    if uk.abs() >= 4.999 {
+                        n_sat += 1;
+                    }
+                    if let Some(&p) = u.last() {
+                        if f64::signum(p) != uk.signum() {
+                            rev += 1;
+                        }
+                    }
                     u.push(uk);
                 }
                 rig.step(uk);
@@ -280,7 +307,14 @@ fn main() -> anyhow::Result<()> {
             println!("  rig, ramp {v} m/s: {} samples on the ramp, {n_sat} saturated, {rev} reversals, u mean {mean:.2} sd {sd:.2} V", u.len());
         }
         let m = &models.iter().find(|(l, _)| *l == load).unwrap().1;
-        let mut c = Rst { d: design.clone(), model: nominal.clone(), mode: Mode::Ffidz, clipped: true, u_mem: vec![0.0; design.f.len() - 1], y_mem: vec![base.y_start; design.g.len() - 1] };
+        let mut c = Rst {
+            d: design.clone(),
+            model: nominal.clone(),
+            mode: Mode::Ffidz,
+            clipped: true,
+            u_mem: vec![0.0; design.f.len() - 1],
+            y_mem: vec![base.y_start; design.g.len() - 1],
+        };
         let mut sim = HammersteinSim::new(m.clone(), ts, base.y_start);
         let s = run(&mut sim, &mut |r, y| c.step(r, y), base.y_start, 0.2);
         show(&format!("identified {load} kg model (no noise), FFIDZ"), &s);

@@ -52,40 +52,72 @@ fn main() -> anyhow::Result<()> {
         let (pp, ng, ff) = (sse(Mode::Pp), sse(Mode::Ngidz), sse(Mode::Ffidz));
         let dz = res.model.deadzone;
         let ordering = ff < ng && ng < pp && ff < 0.3 * pp;
-        println!("seed {seed}: dz bl {:.2} br {:.2} | sse PP {pp:.2} NG {ng:.2} FF {ff:.2} {}", dz.b_l, dz.b_r,
-            if ordering { "OK" } else { "FAIL-sse" });
+        println!(
+            "seed {seed}: dz bl {:.2} br {:.2} | sse PP {pp:.2} NG {ng:.2} FF {ff:.2} {}",
+            dz.b_l,
+            dz.b_r,
+            if ordering { "OK" } else { "FAIL-sse" }
+        );
         let mut over_fail = vec![];
         let mut unsettled = vec![];
         for r in &res.sweep {
             let m = &r.metrics;
-            if !(m.rise_s.is_finite() && m.settling_s.is_finite()) { unsettled.push((r.load_kg, r.distance_m)); }
+            if !(m.rise_s.is_finite() && m.settling_s.is_finite()) {
+                unsettled.push((r.load_kg, r.distance_m));
+            }
             let over_mm = m.overshoot_pct / 100.0 * r.distance_m * 1000.0;
-            if r.load_kg < 23.5 && over_mm >= 1.0 { over_fail.push((r.load_kg, r.distance_m * 1e3, over_mm)); }
+            if r.load_kg < 23.5 && over_mm >= 1.0 {
+                over_fail.push((r.load_kg, r.distance_m * 1e3, over_mm));
+            }
         }
         let mut dist_fail = vec![];
         for &l in &loads {
             let runs: Vec<_> = res.sweep.iter().filter(|r| r.load_kg == l).collect();
             let rise: Vec<f64> = runs.iter().map(|r| r.metrics.rise_s).collect();
-            if !rise.windows(2).all(|w| w[1] > w[0]) { dist_fail.push(format!("{l}kg rise {rise:.2?}")); }
+            if !rise.windows(2).all(|w| w[1] > w[0]) {
+                dist_fail.push(format!("{l}kg rise {rise:.2?}"));
+            }
             // As in the test: a NaN (unsettled) run counts as not growing.
             let grew = runs[3].metrics.settling_s > runs[1].metrics.settling_s;
-            if l < 23.5 && !grew { dist_fail.push(format!("{l}kg settle")); }
+            if l < 23.5 && !grew {
+                dist_fail.push(format!("{l}kg settle"));
+            }
         }
         println!("  overshoot fails {over_fail:.2?}  unsettled {unsettled:?}  distance fails {dist_fail:?}");
         let at = |d: f64, f: fn(&epa::control::StepMetrics) -> f64| -> Vec<f64> {
-            loads.iter().map(|&l| f(&res.sweep.iter().find(|r| r.load_kg == l && (r.distance_m * 1e3 - d).abs() < 1e-6).unwrap().metrics)).collect()
+            loads
+                .iter()
+                .map(|&l| {
+                    f(&res
+                        .sweep
+                        .iter()
+                        .find(|r| r.load_kg == l && (r.distance_m * 1e3 - d).abs() < 1e-6)
+                        .unwrap()
+                        .metrics)
+                })
+                .collect()
         };
         let grows = |v: Vec<f64>| v[4] > v[0] && spearman(&loads, &v) >= 0.6;
         let other = over_fail.is_empty() && unsettled.is_empty() && dist_fail.is_empty();
-        let trend = [grows(at(100.0, |m| m.settling_s)), grows(at(200.0, |m| m.settling_s)), grows(at(200.0, |m| m.rise_s))];
-        for (t, ok) in totals.iter_mut().zip([ordering, other, trend[0], trend[1], trend[2], ordering && other && trend.iter().all(|&x| x)]) {
+        let trend =
+            [grows(at(100.0, |m| m.settling_s)), grows(at(200.0, |m| m.settling_s)), grows(at(200.0, |m| m.rise_s))];
+        for (t, ok) in totals.iter_mut().zip([
+            ordering,
+            other,
+            trend[0],
+            trend[1],
+            trend[2],
+            ordering && other && trend.iter().all(|&x| x),
+        ]) {
             *t += ok as usize;
         }
         if std::env::var("DUMP").is_ok() {
             for r in &res.sweep {
                 if r.distance_m > 0.15 && (r.load_kg == 3.1 || r.load_kg == 23.5) {
                     let mut out = String::from("t,u,y\n");
-                    for i in 0..r.recording.time.len() { out += &format!("{},{},{}\n", r.recording.time[i], r.recording.u[i], r.recording.y[i]); }
+                    for i in 0..r.recording.time.len() {
+                        out += &format!("{},{},{}\n", r.recording.time[i], r.recording.u[i], r.recording.y[i]);
+                    }
                     std::fs::write(format!("/tmp/load_trend_{}_{}.csv", r.load_kg, seed), out)?;
                 }
             }
@@ -95,8 +127,11 @@ fn main() -> anyhow::Result<()> {
             let ri = at(d, |m| m.rise_s);
             let ov = at(d, |m| m.overshoot_pct);
             let ss = at(d, |m| m.sse_mm);
-            println!("  {d:>3} mm: settle {s:.2?} rho {:.2} | rise {ri:.2?} rho {:.2} | over% {ov:.1?} | sse {ss:.2?}",
-                spearman(&loads, &s), spearman(&loads, &ri));
+            println!(
+                "  {d:>3} mm: settle {s:.2?} rho {:.2} | rise {ri:.2?} rho {:.2} | over% {ov:.1?} | sse {ss:.2?}",
+                spearman(&loads, &s),
+                spearman(&loads, &ri)
+            );
         }
     }
     let n = seeds.count();

@@ -86,7 +86,9 @@ fn main() -> anyhow::Result<()> {
                 }
             }
             "-h" | "--help" => {
-                println!("native_loop [--mode PP|NGIDZ|FFIDZ] [--step M] [--duration S] [--set NAME=VALUE]... [--out FILE]");
+                println!(
+                    "native_loop [--mode PP|NGIDZ|FFIDZ] [--step M] [--duration S] [--set NAME=VALUE]... [--out FILE]"
+                );
                 return Ok(());
             }
             _ => bail!("unknown argument {a}"),

@@ -36,7 +36,10 @@ fn main() {
     let changed = pipe::record(&cfg, &effects, seed).steps;
     let r = healthy.r.as_ref().expect("the step test records its reference");
     println!("seed {seed}, seals-only rig, healthy vs {spec}: ms to 5 / 50 / 90 % of each step, error after 2 s (mm)");
-    println!("{:>10} {:>7} {:>19} {:>19} {:>15}", "step (mm)", "from", "healthy 5/50/90", "changed 5/50/90", "error h / c");
+    println!(
+        "{:>10} {:>7} {:>19} {:>19} {:>15}",
+        "step (mm)", "from", "healthy 5/50/90", "changed 5/50/90", "error h / c"
+    );
     for k0 in (1..r.len()).filter(|&k| (r[k] - r[k - 1]).abs() > 1e-9) {
         let d = r[k0] - r[k0 - 1];
         let end = (k0 + (2.0 / ts) as usize - 1).min(r.len() - 1);

@@ -44,7 +44,9 @@ fn main() {
         ts,
         effects: if play > 0.0 { vec![Effect::Backlash { play_m: play }] } else { vec![] },
     };
-    let rms = |target: &[f64], p: &[f64]| 1e3 * ((SKIP..n).map(|t| (target[t] - p[t]).powi(2)).sum::<f64>() / (n - SKIP) as f64).sqrt();
+    let rms = |target: &[f64], p: &[f64]| {
+        1e3 * ((SKIP..n).map(|t| (target[t] - p[t]).powi(2)).sum::<f64>() / (n - SKIP) as f64).sqrt()
+    };
     println!("seed {seed}, sensor play {:.1} mm: k-step-ahead RMS (mm) on the reading", 1e3 * w);
     let plays = [0.0, 0.5e-3, 1e-3, 2e-3, 3e-3];
     for k in [1usize, 5, 10, 20, 50] {
@@ -69,7 +71,11 @@ fn main() {
             s.2 += (y[t] - exact[t]).powi(2);
         }
         for (name, (c, a, b)) in ["in contact", "crossing"].iter().zip(sums) {
-            println!("  k = {k}, {name}: {c} samples, squared error plain {:.2} mm², with the exact play {:.2} mm²", 1e6 * a, 1e6 * b);
+            println!(
+                "  k = {k}, {name}: {c} samples, squared error plain {:.2} mm², with the exact play {:.2} mm²",
+                1e6 * a,
+                1e6 * b
+            );
         }
     }
 
@@ -87,7 +93,13 @@ fn main() {
     let (mut on_face, mut with_model) = (vec![0.0; n], vec![0.0; n]);
     for t in 1..n {
         let d = y[t] - y[t - 1];
-        let face = if d > 1e-4 { Some(h) } else if d < -1e-4 { Some(-h) } else { None };
+        let face = if d > 1e-4 {
+            Some(h)
+        } else if d < -1e-4 {
+            Some(-h)
+        } else {
+            None
+        };
         on_face[t] = face.unwrap_or(on_face[t - 1]);
         with_model[t] = face.unwrap_or_else(|| {
             let step = if t > na + mem { model_step(&with_model, t) } else { 0.0 };
@@ -103,7 +115,13 @@ fn main() {
         let step = free[t] - free[t - 1];
         by_free[t] = (by_free[t - 1] + step).clamp(-h, h);
         let d = y[t] - y[t - 1];
-        by_free_snap[t] = if d > 1e-4 { h } else if d < -1e-4 { -h } else { (by_free_snap[t - 1] + step).clamp(-h, h) };
+        by_free_snap[t] = if d > 1e-4 {
+            h
+        } else if d < -1e-4 {
+            -h
+        } else {
+            (by_free_snap[t - 1] + step).clamp(-h, h)
+        };
     }
     let from_offset = |off: &[f64], k: usize| -> f64 {
         let se: f64 = (SKIP..n)
@@ -123,7 +141,8 @@ fn main() {
             .sum();
         1e3 * (se / (n - SKIP) as f64).sqrt()
     };
-    let off_err = |off: &[f64]| 1e3 * ((SKIP..n).map(|t| (off[t] - truth[t]).powi(2)).sum::<f64>() / (n - SKIP) as f64).sqrt();
+    let off_err =
+        |off: &[f64]| 1e3 * ((SKIP..n).map(|t| (off[t] - truth[t]).powi(2)).sum::<f64>() / (n - SKIP) as f64).sqrt();
     for (name, off) in [
         ("the true offset", &truth),
         ("on the face", &on_face),

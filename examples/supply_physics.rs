@@ -30,7 +30,9 @@ fn main() {
     let m600 = identified(&nominal, seed);
     let shift = ModeShift::new(&m600.arx, ts).expect("the identified ARX has a mode");
     let w600 = spring_frequency(&m600.arx, ts).expect("an air spring");
-    println!("seed {seed}; the 600 kPa model's air spring {w600:.1} rad/s, 0.5 s-ahead RMS on each pressure's step test");
+    println!(
+        "seed {seed}; the 600 kPa model's air spring {w600:.1} rad/s, 0.5 s-ahead RMS on each pressure's step test"
+    );
     println!(
         "{:>8} {:>11} {:>9} {:>10} {:>12} {:>10} {:>24}",
         "supply", "own spring", "√(p/600)", "v(2.5 V)", "own model", "600 model", "600 softened (k, gain)"
@@ -43,9 +45,8 @@ fn main() {
         let mut rig = Rig::new(&cfg, &Effects::none(), seed + 1000).expect("rig");
         rig.set_position(r[0]).expect("start position");
         let rec = closed_loop(&mut rig, &mut ctrl, &r);
-        let grid: Vec<(f64, f64)> = (0..=12)
-            .flat_map(|i| (0..=16).map(move |j| (0.5 + 0.05 * i as f64, 0.7 + 0.025 * j as f64)))
-            .collect();
+        let grid: Vec<(f64, f64)> =
+            (0..=12).flat_map(|i| (0..=16).map(move |j| (0.5 + 0.05 * i as f64, 0.7 + 0.025 * j as f64))).collect();
         let (best, k, g) = grid
             .par_iter()
             .map(|&(k, g)| {

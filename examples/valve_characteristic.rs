@@ -29,7 +29,10 @@ fn main() {
     let case = pipe::record(&cfg, &Effects::none(), seed);
     let model = case.model.hammerstein();
     let dz = &model.deadzone;
-    println!("seed {seed}: identified dead zone b_l {:.2} V, b_r {:.2} V (rig overlap {:.2} / {:.2} V)", dz.b_l, dz.b_r, cfg.b_l, cfg.b_r);
+    println!(
+        "seed {seed}: identified dead zone b_l {:.2} V, b_r {:.2} V (rig overlap {:.2} / {:.2} V)",
+        dz.b_l, dz.b_r, cfg.b_l, cfg.b_r
+    );
     println!("{:>6} {:>12} {:>12} {:>7}", "u (V)", "rig (m/s)", "model (m/s)", "ratio");
     for &u in &[-5.0, -4.0, -3.0, -2.0, -1.5, 1.5, 2.0, 3.0, 4.0, 5.0] {
         let y0 = if u > 0.0 { 0.05 } else { 0.45 };

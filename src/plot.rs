@@ -28,8 +28,7 @@ fn ensure_font() -> Result<(), PlotError> {
     static FONT: OnceLock<Result<(), String>> = OnceLock::new();
     FONT.get_or_init(|| {
         let env = std::env::var("EPA_FONT").ok();
-        let candidates: Vec<String> =
-            env.into_iter().chain(FONT_CANDIDATES.iter().map(|s| s.to_string())).collect();
+        let candidates: Vec<String> = env.into_iter().chain(FONT_CANDIDATES.iter().map(|s| s.to_string())).collect();
         for c in &candidates {
             if let Ok(bytes) = std::fs::read(c) {
                 let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
@@ -137,7 +136,10 @@ impl<'a> Chart<'a> {
             .map_err(|e| err(&e))?;
         for &(a, b) in &self.shaded {
             chart
-                .draw_series(std::iter::once(Rectangle::new([(a, y0), (b, y1)], RGBColor(255, 220, 150).mix(0.5).filled())))
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(a, y0), (b, y1)],
+                    RGBColor(255, 220, 150).mix(0.5).filled(),
+                )))
                 .map_err(|e| err(&e))?;
         }
         for (i, s) in self.series.iter().enumerate() {

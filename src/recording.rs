@@ -72,8 +72,7 @@ impl Recording {
         let (it, iu, iy) = match (find("time"), find("u"), find("y")) {
             (Some(a), Some(b), Some(c)) => (a, b, c),
             _ => {
-                let missing: Vec<&str> =
-                    ["time", "u", "y"].into_iter().filter(|n| find(n).is_none()).collect();
+                let missing: Vec<&str> = ["time", "u", "y"].into_iter().filter(|n| find(n).is_none()).collect();
                 return Err(ferr(format!(
                     "missing column(s) {} (header is `{}`; expected time,r,u,y)",
                     missing.join(", "),
@@ -82,7 +81,8 @@ impl Recording {
             }
         };
         let ir = find("r");
-        let extra_idx: Vec<usize> = (0..names.len()).filter(|&i| ![Some(it), Some(iu), Some(iy), ir].contains(&Some(i))).collect();
+        let extra_idx: Vec<usize> =
+            (0..names.len()).filter(|&i| ![Some(it), Some(iu), Some(iy), ir].contains(&Some(i))).collect();
         let mut rec = Recording {
             time: Vec::new(),
             r: ir.map(|_| Vec::new()),

@@ -37,7 +37,8 @@ fn step_is_allocation_free_in_every_mode() {
     )
     .unwrap();
     for mode in Mode::ALL {
-        let mut c = Controller::new(&m, &ControllerSpec { mode, u_max: 2.0, ..ControllerSpec::default() }, 0.01).unwrap();
+        let mut c =
+            Controller::new(&m, &ControllerSpec { mode, u_max: 2.0, ..ControllerSpec::default() }, 0.01).unwrap();
         WATCH.with(|w| w.set(true));
         let mut acc = 0.0;
         for k in 0..5000 {

@@ -45,9 +45,9 @@ fn transfer_response(t: &[f64], b_delayed: &[f64], h: f64, r: &[f64], y0: f64) -
 #[test]
 fn linear_loop_matches_bh_over_t_and_has_unit_static_gain() {
     let cases = [
-        (vec![-1.6, 0.6], vec![0.002], 1, 0.0),                 // integrating, the EPA-like model
-        (vec![-1.6, 0.6], vec![0.0007, 0.0004], 2, 0.25),       // integrating, nb = 2, nk = 2, y0 = 0.25 m
-        (vec![-1.2, 0.35], vec![0.05, 0.02], 1, 0.0),           // stable, non-integrating
+        (vec![-1.6, 0.6], vec![0.002], 1, 0.0), // integrating, the EPA-like model
+        (vec![-1.6, 0.6], vec![0.0007, 0.0004], 2, 0.25), // integrating, nb = 2, nk = 2, y0 = 0.25 m
+        (vec![-1.2, 0.35], vec![0.05, 0.02], 1, 0.0), // stable, non-integrating
         (vec![-2.2, 1.6, -0.38], vec![0.01, 0.004, 0.001], 3, 0.0), // third order, unstable open loop
     ];
     for (a, b, nk, y0) in cases {

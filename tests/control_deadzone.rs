@@ -7,7 +7,9 @@
 //! and 0.0007 (≈ 0.17 m/s per volt beyond the band, the rig's ≈ 0.7 m/s full-opening speed), and
 //! Gaussian position noise σ = 20 µm (the rig's sensor).
 
-use epa::control::{closed_loop, step_metrics, step_reference, CompensatorParams, Controller, ControllerSpec, Mode, PoleSpec};
+use epa::control::{
+    closed_loop, step_metrics, step_reference, CompensatorParams, Controller, ControllerSpec, Mode, PoleSpec,
+};
 use epa::model::{Arx, DeadZone, Hammerstein, HammersteinSim, Plant};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

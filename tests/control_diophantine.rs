@@ -43,7 +43,13 @@ fn roots_list(real: &[f64], pairs: &[(f64, f64)]) -> Vec<Complex<f64>> {
 }
 
 /// `n` roots inside radius `rmax`, at least `gap` from each other and from `avoid`.
-fn random_roots(rng: &mut ChaCha8Rng, n: usize, rmax: f64, gap: f64, avoid: &[Complex<f64>]) -> (Vec<f64>, Vec<(f64, f64)>) {
+fn random_roots(
+    rng: &mut ChaCha8Rng,
+    n: usize,
+    rmax: f64,
+    gap: f64,
+    avoid: &[Complex<f64>],
+) -> (Vec<f64>, Vec<(f64, f64)>) {
     loop {
         let (mut real, mut pairs) = (Vec::new(), Vec::new());
         let mut all: Vec<Complex<f64>> = Vec::new();
@@ -111,8 +117,7 @@ fn random_coprime_pairs_solve_to_rounding_and_place_the_poles() {
                         assert!(r < 1e-9, "na {na} nb {nb} nk {nk}: residual {r:e} at q^-{k}");
                     }
                     // The closed-loop poles are the requested ones.
-                    let cl: Vec<f64> =
-                        (0..af.len()).map(|k| af[k] + bg.get(k).unwrap_or(&0.0)).collect();
+                    let cl: Vec<f64> = (0..af.len()).map(|k| af[k] + bg.get(k).unwrap_or(&0.0)).collect();
                     let got = poly::roots(&cl[..=nt]).unwrap();
                     let want = roots_list(&tr, &tp);
                     let err = want

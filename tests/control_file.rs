@@ -14,7 +14,8 @@ fn model() -> Hammerstein {
 }
 
 fn doc() -> ControllerFile {
-    let spec = ControllerSpec { mode: Mode::Ngidz, poles: PoleSpec { zeta: 1.5, wn: 25.0 }, ..ControllerSpec::default() };
+    let spec =
+        ControllerSpec { mode: Mode::Ngidz, poles: PoleSpec { zeta: 1.5, wn: 25.0 }, ..ControllerSpec::default() };
     ControllerFile::new(&Controller::new(&model(), &spec, 0.01).unwrap())
 }
 
@@ -99,10 +100,16 @@ fn epa_design_end_to_end() {
     assert_eq!(&d.design, lib.design());
 
     // Options reach the spec.
-    let out = epa(&["design", "--model", m, "--out", c, "--zeta", "0.9", "--wn", "12", "--mode", "ngidz", "--lc", "0.5", "--e-se", "0.01", "--u-max", "4"]);
+    let out = epa(&[
+        "design", "--model", m, "--out", c, "--zeta", "0.9", "--wn", "12", "--mode", "ngidz", "--lc", "0.5", "--e-se",
+        "0.01", "--u-max", "4",
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let s = ControllerFile::load(&cpath).unwrap().spec;
-    assert_eq!((s.poles.zeta, s.poles.wn, s.mode, s.comp.lc, s.comp.e_se, s.u_max), (0.9, 12.0, Mode::Ngidz, 0.5, 0.01, 4.0));
+    assert_eq!(
+        (s.poles.zeta, s.poles.wn, s.mode, s.comp.lc, s.comp.e_se, s.u_max),
+        (0.9, 12.0, Mode::Ngidz, 0.5, 0.01, 4.0)
+    );
 
     // A band below the PP stall error is warned about.
     let out = epa(&["design", "--model", m, "--out", c, "--e-se", "0.0001"]);
@@ -123,7 +130,11 @@ fn epa_design_end_to_end() {
     let out = epa(&["design", "--model", m, "--out", c, "--mode", "PID"]);
     assert_eq!(out.status.code(), Some(2));
     // A model with a pole-zero cancellation: not coprime, exit 2.
-    let bad = Hammerstein::new(DeadZone::new(-1.0, 0.8, 1.0, 1.0).unwrap(), Arx::new(vec![-1.7, 0.7], vec![0.01, -0.007], 1).unwrap()).unwrap();
+    let bad = Hammerstein::new(
+        DeadZone::new(-1.0, 0.8, 1.0, 1.0).unwrap(),
+        Arx::new(vec![-1.7, 0.7], vec![0.01, -0.007], 1).unwrap(),
+    )
+    .unwrap();
     ModelFile::new(&bad, 0.01).save(&mpath).unwrap();
     let out = epa(&["design", "--model", m, "--out", c]);
     assert_eq!(out.status.code(), Some(2));

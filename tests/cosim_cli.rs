@@ -7,27 +7,15 @@ use approx::assert_relative_eq;
 use std::process::{Command, Output};
 
 fn epa(args: &[&str], cwd: &std::path::Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_epa"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .unwrap()
+    Command::new(env!("CARGO_BIN_EXE_epa")).args(args).current_dir(cwd).output().unwrap()
 }
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-const LOOP: [&str; 8] = [
-    "cosim",
-    "--fmu",
-    "CController.fmu",
-    "--fmu",
-    "CPlant.fmu",
-    "--connect",
-    "CPlant.y=CController.y",
-    "--connect",
-];
+const LOOP: [&str; 8] =
+    ["cosim", "--fmu", "CController.fmu", "--fmu", "CPlant.fmu", "--connect", "CPlant.y=CController.y", "--connect"];
 
 fn loop_args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
     let mut v: Vec<&str> = LOOP.to_vec();
@@ -56,22 +44,12 @@ fn closed_loop_to_csv_matches_the_closed_form() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("300 steps"), "{}", stderr(&o));
     let mut rd = csv::Reader::from_path(d.path().join("loop.csv")).unwrap();
-    assert_eq!(
-        rd.headers().unwrap().iter().collect::<Vec<_>>(),
-        ["time", "r", "u", "y"]
-    );
-    let rows: Vec<Vec<f64>> = rd
-        .records()
-        .map(|r| r.unwrap().iter().map(|x| x.parse().unwrap()).collect())
-        .collect();
+    assert_eq!(rd.headers().unwrap().iter().collect::<Vec<_>>(), ["time", "r", "u", "y"]);
+    let rows: Vec<Vec<f64>> = rd.records().map(|r| r.unwrap().iter().map(|x| x.parse().unwrap()).collect()).collect();
     assert_eq!(rows.len(), 301);
     // y(k) = 0.1 (1 − 0.7^(k−50)) after the step at k = 50 (b = 0.5, Kp = 0.6, y0 = 0).
     for (k, row) in rows.iter().enumerate() {
-        let y = if k < 50 {
-            0.0
-        } else {
-            0.1 * (1.0 - 0.7f64.powi(k as i32 - 50))
-        };
+        let y = if k < 50 { 0.0 } else { 0.1 * (1.0 - 0.7f64.powi(k as i32 - 50)) };
         assert_relative_eq!(row[0], k as f64 * 0.01, epsilon = 1e-12);
         assert_relative_eq!(row[3], y, epsilon = 1e-13);
     }
@@ -82,17 +60,7 @@ fn jacobi_scheme_and_json_summary() {
     let d = tempfile::tempdir().unwrap();
     c_fmu::build_pair(d.path()).unwrap();
     let o = epa(
-        &loop_args(&[
-            "--input",
-            "CController.r=1",
-            "--scheme",
-            "jacobi",
-            "--stop",
-            "0.1",
-            "--out",
-            "j.csv",
-            "--json",
-        ]),
+        &loop_args(&["--input", "CController.r=1", "--scheme", "jacobi", "--stop", "0.1", "--out", "j.csv", "--json"]),
         d.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -102,11 +70,8 @@ fn jacobi_scheme_and_json_summary() {
     assert_eq!(doc["columns"], serde_json::json!(["time", "r", "u", "y"]));
     // One sample of delay: u(k) = Kp (r − y(k−1)) with Kp = 1.
     let text = std::fs::read_to_string(d.path().join("j.csv")).unwrap();
-    let rows: Vec<Vec<f64>> = text
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
+    let rows: Vec<Vec<f64>> =
+        text.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
     for k in 1..rows.len() {
         assert_relative_eq!(rows[k][2], 1.0 - rows[k - 1][3], epsilon = 1e-14);
     }
@@ -116,28 +81,11 @@ fn jacobi_scheme_and_json_summary() {
 fn record_selects_columns_and_csv_goes_to_stdout() {
     let d = tempfile::tempdir().unwrap();
     c_fmu::build_pair(d.path()).unwrap();
-    let o = epa(
-        &loop_args(&["--stop", "0.02", "--record", "CPlant.n_steps"]),
-        d.path(),
-    );
+    let o = epa(&loop_args(&["--stop", "0.02", "--record", "CPlant.n_steps"]), d.path());
     // n_steps is an Integer: recording is Real-only, a usage error.
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("only Real variables are recorded"),
-        "{}",
-        stderr(&o)
-    );
-    let o = epa(
-        &loop_args(&[
-            "--stop",
-            "0.02",
-            "--record",
-            "CPlant.y",
-            "--record",
-            "CController.Kp",
-        ]),
-        d.path(),
-    );
+    assert!(stderr(&o).contains("only Real variables are recorded"), "{}", stderr(&o));
+    let o = epa(&loop_args(&["--stop", "0.02", "--record", "CPlant.y", "--record", "CController.Kp"]), d.path());
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8(o.stdout).unwrap();
     assert_eq!(text.lines().next(), Some("time,CPlant.y,CController.Kp"));
@@ -149,37 +97,17 @@ fn exit_codes_name_the_problem() {
     let d = tempfile::tempdir().unwrap();
     c_fmu::build_pair(d.path()).unwrap();
     let cases: Vec<(Vec<&str>, i32, &str)> = vec![
-        (
-            vec!["cosim", "--fmu", "missing.fmu"],
-            2,
-            "missing.fmu: cannot read FMU",
-        ),
-        (
-            loop_args(&["--connect", "CPlant.yy=CController.y", "--stop", "1"]),
-            2,
-            "no variable named 'yy'",
-        ),
-        (
-            loop_args(&["--input", "CController.r=step:x@1"]),
-            2,
-            "'x' is not a finite number",
-        ),
-        (
-            loop_args(&["--param", "CController.mode=abc"]),
-            2,
-            "CController.mode=abc",
-        ),
+        (vec!["cosim", "--fmu", "missing.fmu"], 2, "missing.fmu: cannot read FMU"),
+        (loop_args(&["--connect", "CPlant.yy=CController.y", "--stop", "1"]), 2, "no variable named 'yy'"),
+        (loop_args(&["--input", "CController.r=step:x@1"]), 2, "'x' is not a finite number"),
+        (loop_args(&["--param", "CController.mode=abc"]), 2, "CController.mode=abc"),
         (loop_args(&["--scheme", "newton"]), 2, "unknown scheme"),
         (
             loop_args(&["--step", "0.015", "--stop", "1"]),
             1,
             "communication step size 0.015 is not a multiple of Ts = 0.01",
         ),
-        (
-            vec!["cosim", "--loop", "--fmu-dir", "nowhere"],
-            2,
-            "nowhere/EpaController.fmu: not found",
-        ),
+        (vec!["cosim", "--loop", "--fmu-dir", "nowhere"], 2, "nowhere/EpaController.fmu: not found"),
         (vec!["cosim"], 2, "no FMU given"),
     ];
     for (args, code, needle) in cases {
@@ -219,20 +147,14 @@ fn named_instances_of_one_fmu() {
     let text = String::from_utf8(o.stdout).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some("time,A.r,B.r,A.u,B.u"));
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
     assert_eq!(rows.len(), 6);
     for k in 1..rows.len() {
         assert_eq!(rows[k][3], 1.0 - rows[k - 1][4]);
         assert_eq!(rows[k][4], -rows[k - 1][3]);
     }
     // Gauss-Seidel refuses the same ring: an algebraic loop (exit 2, names the cycle).
-    let gs: Vec<&str> = args
-        .iter()
-        .copied()
-        .filter(|a| *a != "--scheme" && *a != "jacobi")
-        .collect();
+    let gs: Vec<&str> = args.iter().copied().filter(|a| *a != "--scheme" && *a != "jacobi").collect();
     let o = epa(&gs, d.path());
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("algebraic loop"), "{}", stderr(&o));

@@ -14,11 +14,7 @@ use epa::cosim::{Fmu, Master, MasterConfig, Scheme, Signal};
 fn fmu_dir() -> PathBuf {
     std::env::var_os("EPA_FMU_DIR")
         .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-                .join("target")
-                .join("fmu")
-        })
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target").join("fmu"))
 }
 
 #[test]
@@ -27,8 +23,7 @@ fn epa_loop_through_fmi_matches_the_native_loop() {
     let dir = fmu_dir();
     let ctrl = Fmu::load(dir.join("EpaController.fmu")).unwrap();
     let plant = Fmu::load(dir.join("EpaPlant.fmu")).unwrap();
-    let (mut native_ctrl, mut native_plant) =
-        epa_native::native_pair(ctrl.info(), plant.info()).unwrap();
+    let (mut native_ctrl, mut native_plant) = epa_native::native_pair(ctrl.info(), plant.info()).unwrap();
     let ts = native_ctrl.ts();
 
     let (d, t_step, stop) = (0.1, 0.5, 3.0);
@@ -37,23 +32,15 @@ fn epa_loop_through_fmi_matches_the_native_loop() {
             "EpaPlant.y -> EpaController.y".parse().unwrap(),
             "EpaController.u -> EpaPlant.u".parse().unwrap(),
         ],
-        inputs: vec![(
-            "EpaController.r".parse().unwrap(),
-            Signal::step(0.0, d, t_step),
-        )],
+        inputs: vec![("EpaController.r".parse().unwrap(), Signal::step(0.0, d, t_step))],
         stop: Some(stop),
         step: Some(ts),
         scheme: Scheme::GaussSeidel,
         ..Default::default()
     };
-    let mut m = Master::new(
-        vec![
-            ctrl.instantiate("EpaController").unwrap(),
-            plant.instantiate("EpaPlant").unwrap(),
-        ],
-        &cfg,
-    )
-    .unwrap();
+    let mut m =
+        Master::new(vec![ctrl.instantiate("EpaController").unwrap(), plant.instantiate("EpaPlant").unwrap()], &cfg)
+            .unwrap();
     assert_eq!(m.columns(), ["time", "r", "u", "y"]);
     let mut rows = Vec::new();
     m.run(|r| rows.push(r.to_vec())).unwrap();

@@ -19,10 +19,7 @@ fn expect_err<T>(r: Result<T, CosimError>) -> CosimError {
 
 fn loop_config() -> MasterConfig {
     MasterConfig {
-        connections: vec![
-            "CPlant.y -> CController.y".parse().unwrap(),
-            "CController.u -> CPlant.u".parse().unwrap(),
-        ],
+        connections: vec!["CPlant.y -> CController.y".parse().unwrap(), "CController.u -> CPlant.u".parse().unwrap()],
         inputs: vec![("CController.r".parse().unwrap(), Signal::constant(0.1))],
         stop: Some(0.1),
         ..Default::default()
@@ -33,10 +30,7 @@ fn master(dir: &std::path::Path, cfg: &MasterConfig) -> Result<Master, CosimErro
     let (c, p) = c_fmu::build_pair(dir).unwrap();
     let c = Fmu::load(c)?;
     let p = Fmu::load(p)?;
-    Master::new(
-        vec![c.instantiate("CController")?, p.instantiate("CPlant")?],
-        cfg,
-    )
+    Master::new(vec![c.instantiate("CController")?, p.instantiate("CPlant")?], cfg)
 }
 
 #[test]
@@ -71,55 +65,30 @@ fn missing_model_description() {
 fn invalid_model_description_and_missing_binary() {
     let d = tmp();
     let f = d.path().join("bad.fmu");
-    c_fmu::pack(
-        &f,
-        &[(
-            "modelDescription.xml".into(),
-            b"<fmiModelDescription fmiVersion=\"2.0\">".to_vec(),
-        )],
-    )
-    .unwrap();
+    c_fmu::pack(&f, &[("modelDescription.xml".into(), b"<fmiModelDescription fmiVersion=\"2.0\">".to_vec())]).unwrap();
     let e = expect_err(Fmu::load(&f));
     assert!(matches!(e, CosimError::BadModelDescription { .. }), "{e:?}");
 
     let xml = std::fs::read(c_fmu::source_dir().join("CPlant.xml")).unwrap();
-    c_fmu::pack(
-        &f,
-        &[
-            ("modelDescription.xml".into(), xml),
-            ("binaries/win64/CPlant.dll".into(), b"x".to_vec()),
-        ],
-    )
-    .unwrap();
+    c_fmu::pack(&f, &[("modelDescription.xml".into(), xml), ("binaries/win64/CPlant.dll".into(), b"x".to_vec())])
+        .unwrap();
     let e = expect_err(Fmu::load(&f));
     assert!(matches!(e, CosimError::MissingBinary { .. }), "{e:?}");
     let msg = e.to_string();
-    assert!(
-        msg.contains("binaries/linux64/CPlant.so") && msg.contains("binaries/win64/CPlant.dll"),
-        "{msg}"
-    );
+    assert!(msg.contains("binaries/linux64/CPlant.so") && msg.contains("binaries/win64/CPlant.dll"), "{msg}");
 }
 
 #[test]
 fn wrong_guid_fails_instantiation_with_the_fmus_reason() {
     let d = tmp();
-    let f = c_fmu::build_fmu_with(d.path(), c_fmu::PLANT, |x| {
-        x.replace("{c0a1e5b0-0001", "{deadbeef-0001")
-    })
-    .unwrap();
+    let f = c_fmu::build_fmu_with(d.path(), c_fmu::PLANT, |x| x.replace("{c0a1e5b0-0001", "{deadbeef-0001")).unwrap();
     let fmu = Fmu::load(&f).unwrap();
     let e = expect_err(fmu.instantiate("p"));
     assert!(matches!(e, CosimError::Instantiate { .. }), "{e:?}");
     let msg = e.to_string();
     // The C FMU formats this with "%s" varargs: the proxy must have expanded them.
-    assert!(
-        msg.contains("wrong GUID \"{deadbeef-0001-4c1a-9e00-000000000001}\""),
-        "{msg}"
-    );
-    assert!(
-        msg.contains("expected \"{c0a1e5b0-0001-4c1a-9e00-000000000001}\""),
-        "{msg}"
-    );
+    assert!(msg.contains("wrong GUID \"{deadbeef-0001-4c1a-9e00-000000000001}\""), "{msg}");
+    assert!(msg.contains("expected \"{c0a1e5b0-0001-4c1a-9e00-000000000001}\""), "{msg}");
     assert!(!e.is_input_error());
 }
 
@@ -131,35 +100,16 @@ fn fmi2error_names_the_call_and_carries_the_log() {
     cfg.step = Some(0.015);
     let mut m = master(d.path(), &cfg).unwrap();
     let e = expect_err(m.run(|_| {}));
-    let CosimError::AtTime { t, cause } = &e else {
-        panic!("{e:?}")
-    };
+    let CosimError::AtTime { t, cause } = &e else { panic!("{e:?}") };
     assert_eq!(*t, 0.0);
-    let CosimError::Call {
-        call,
-        status,
-        log,
-        instance,
-        ..
-    } = cause.as_ref()
-    else {
-        panic!("{e:?}")
-    };
+    let CosimError::Call { call, status, log, instance, .. } = cause.as_ref() else { panic!("{e:?}") };
     assert_eq!((*call, *status), ("fmi2DoStep", Status::Error));
     assert_eq!(instance, "CController");
     assert_eq!(log.len(), 1);
     // %g of doubles went through the varargs proxy.
-    assert!(
-        log[0]
-            .message
-            .contains("communication step size 0.015 is not a multiple of Ts = 0.01"),
-        "{log:?}"
-    );
+    assert!(log[0].message.contains("communication step size 0.015 is not a multiple of Ts = 0.01"), "{log:?}");
     let msg = e.to_string();
-    assert!(
-        msg.contains("fmi2DoStep") && msg.contains("fmi2Error") && msg.contains("0.015"),
-        "{msg}"
-    );
+    assert!(msg.contains("fmi2DoStep") && msg.contains("fmi2Error") && msg.contains("0.015"), "{msg}");
     assert!(!e.is_input_error());
 }
 
@@ -171,8 +121,7 @@ fn failing_initialization_is_reported() {
     let e = expect_err(master(d.path(), &cfg));
     let msg = e.to_string();
     assert!(
-        msg.contains("fmi2ExitInitializationMode")
-            && msg.contains("mode must be 1 (P) or 2 (P clipped), got 3"),
+        msg.contains("fmi2ExitInitializationMode") && msg.contains("mode must be 1 (P) or 2 (P clipped), got 3"),
         "{msg}"
     );
 }
@@ -185,10 +134,7 @@ fn non_finite_input_is_refused_by_the_fmu() {
     let mut p = fmu.instantiate("p").unwrap();
     p.initialize(0.0, None).unwrap();
     let e = expect_err(p.set_real(&[0], &[f64::NAN]));
-    assert!(
-        e.to_string().contains("fmi2SetReal") && e.to_string().contains("not finite"),
-        "{e}"
-    );
+    assert!(e.to_string().contains("fmi2SetReal") && e.to_string().contains("not finite"), "{e}");
     let e = expect_err(p.set_real(&[0, 1], &[1.0]));
     assert!(matches!(e, CosimError::Usage { .. }), "{e:?}");
     let e = expect_err(p.get_real(&[99], &mut [0.0]));
@@ -203,10 +149,7 @@ fn unknown_names_in_connections() {
     let e = expect_err(master(d.path(), &cfg));
     assert!(matches!(e, CosimError::UnknownVariable { .. }), "{e:?}");
     let msg = e.to_string();
-    assert!(
-        msg.contains("'yy'") && msg.contains("outputs: y, n_steps"),
-        "{msg}"
-    );
+    assert!(msg.contains("'yy'") && msg.contains("outputs: y, n_steps"), "{msg}");
     assert!(e.is_input_error());
 
     let mut cfg = loop_config();
@@ -228,15 +171,11 @@ fn ill_typed_or_misdirected_connections() {
         let mut cfg = loop_config();
         cfg.connections[0] = conn.parse().unwrap();
         let e = expect_err(master(d.path(), &cfg));
-        assert!(
-            matches!(e, CosimError::BadConnection { .. }),
-            "{conn}: {e:?}"
-        );
+        assert!(matches!(e, CosimError::BadConnection { .. }), "{conn}: {e:?}");
         assert!(e.to_string().contains(needle), "{conn}: {e}");
     }
     let mut cfg = loop_config();
-    cfg.inputs
-        .push(("CController.y".parse().unwrap(), Signal::constant(0.0)));
+    cfg.inputs.push(("CController.y".parse().unwrap(), Signal::constant(0.0)));
     let e = expect_err(master(d.path(), &cfg));
     assert!(matches!(e, CosimError::BadInput { .. }), "{e:?}");
 }
@@ -253,10 +192,7 @@ fn bad_parameter_values_and_time_grid() {
     let mut cfg = loop_config();
     cfg.step = Some(-0.01);
     let e = expect_err(master(d.path(), &cfg));
-    assert!(
-        matches!(e, CosimError::Config(_)) && e.is_input_error(),
-        "{e:?}"
-    );
+    assert!(matches!(e, CosimError::Config(_)) && e.is_input_error(), "{e:?}");
 }
 
 /// Two P controllers in a ring: both outputs feed through, Gauss-Seidel cannot order them;
@@ -268,29 +204,16 @@ fn algebraic_loop_is_refused_by_gauss_seidel_only() {
     let fmu = Fmu::load(&f).unwrap();
     let mut cfg = MasterConfig {
         connections: vec!["A.u -> B.y".parse().unwrap(), "B.u -> A.y".parse().unwrap()],
-        inputs: vec![
-            ("A.r".parse().unwrap(), Signal::constant(1.0)),
-            ("B.r".parse().unwrap(), Signal::constant(0.0)),
-        ],
+        inputs: vec![("A.r".parse().unwrap(), Signal::constant(1.0)), ("B.r".parse().unwrap(), Signal::constant(0.0))],
         stop: Some(0.05),
         ..Default::default()
     };
-    let e = expect_err(Master::new(
-        vec![fmu.instantiate("A").unwrap(), fmu.instantiate("B").unwrap()],
-        &cfg,
-    ));
+    let e = expect_err(Master::new(vec![fmu.instantiate("A").unwrap(), fmu.instantiate("B").unwrap()], &cfg));
     assert!(matches!(e, CosimError::AlgebraicLoop { .. }), "{e:?}");
-    assert!(
-        e.to_string().contains("A.u -> B.y") && e.to_string().contains("B.u -> A.y"),
-        "{e}"
-    );
+    assert!(e.to_string().contains("A.u -> B.y") && e.to_string().contains("B.u -> A.y"), "{e}");
 
     cfg.scheme = Scheme::Jacobi;
-    let mut m = Master::new(
-        vec![fmu.instantiate("A").unwrap(), fmu.instantiate("B").unwrap()],
-        &cfg,
-    )
-    .unwrap();
+    let mut m = Master::new(vec![fmu.instantiate("A").unwrap(), fmu.instantiate("B").unwrap()], &cfg).unwrap();
     // Kp = 1: uA(k) = 1 − uB(k−1), uB(k) = −uA(k−1) (inputs start at 0).
     let mut rows = Vec::new();
     m.run(|r| rows.push(r.to_vec())).unwrap();
@@ -307,13 +230,7 @@ fn duplicate_instance_names_are_refused() {
     let d = tmp();
     let f = c_fmu::build_fmu(d.path(), c_fmu::PLANT).unwrap();
     let fmu = Fmu::load(&f).unwrap();
-    let cfg = MasterConfig {
-        stop: Some(0.1),
-        ..Default::default()
-    };
-    let e = expect_err(Master::new(
-        vec![fmu.instantiate("P").unwrap(), fmu.instantiate("P").unwrap()],
-        &cfg,
-    ));
+    let cfg = MasterConfig { stop: Some(0.1), ..Default::default() };
+    let e = expect_err(Master::new(vec![fmu.instantiate("P").unwrap(), fmu.instantiate("P").unwrap()], &cfg));
     assert!(e.to_string().contains("two instances are named 'P'"), "{e}");
 }

@@ -17,29 +17,14 @@ struct Built {
 fn build() -> Built {
     let dir = tempfile::tempdir().unwrap();
     let (controller, plant) = c_fmu::build_pair(dir.path()).unwrap();
-    Built {
-        _dir: dir,
-        controller,
-        plant,
-    }
+    Built { _dir: dir, controller, plant }
 }
 
-fn loop_config(
-    inputs: Vec<(VarPath, Signal)>,
-    params: &[(&str, &str)],
-    stop: f64,
-    scheme: Scheme,
-) -> MasterConfig {
+fn loop_config(inputs: Vec<(VarPath, Signal)>, params: &[(&str, &str)], stop: f64, scheme: Scheme) -> MasterConfig {
     MasterConfig {
-        connections: vec![
-            "CPlant.y -> CController.y".parse().unwrap(),
-            "CController.u=CPlant.u".parse().unwrap(),
-        ],
+        connections: vec!["CPlant.y -> CController.y".parse().unwrap(), "CController.u=CPlant.u".parse().unwrap()],
         inputs,
-        parameters: params
-            .iter()
-            .map(|(p, v)| (p.parse().unwrap(), v.to_string()))
-            .collect(),
+        parameters: params.iter().map(|(p, v)| (p.parse().unwrap(), v.to_string())).collect(),
         stop: Some(stop),
         scheme,
         ..Default::default()
@@ -49,24 +34,15 @@ fn loop_config(
 fn run_loop(b: &Built, config: &MasterConfig) -> (Vec<String>, Vec<Vec<f64>>) {
     let c = Fmu::load(&b.controller).unwrap();
     let p = Fmu::load(&b.plant).unwrap();
-    let mut m = Master::new(
-        vec![
-            c.instantiate("CController").unwrap(),
-            p.instantiate("CPlant").unwrap(),
-        ],
-        config,
-    )
-    .unwrap();
+    let mut m =
+        Master::new(vec![c.instantiate("CController").unwrap(), p.instantiate("CPlant").unwrap()], config).unwrap();
     let mut rows = Vec::new();
     m.run(|row| rows.push(row.to_vec())).unwrap();
     (m.columns().to_vec(), rows)
 }
 
 fn r_step() -> Vec<(VarPath, Signal)> {
-    vec![(
-        "CController.r".parse().unwrap(),
-        "step:0.1@0.5".parse().unwrap(),
-    )]
+    vec![("CController.r".parse().unwrap(), "step:0.1@0.5".parse().unwrap())]
 }
 
 #[test]
@@ -81,19 +57,9 @@ fn model_description_is_parsed() {
     assert!(info.capabilities.can_get_and_set_fmu_state);
     let kp = info.variable("Kp").unwrap();
     assert_eq!((kp.vr, kp.start.clone()), (3, Some(Value::Real(1.0))));
-    assert_eq!(
-        info.variable("mode").unwrap().start,
-        Some(Value::Integer(1))
-    );
-    assert_eq!(
-        info.variable("enabled").unwrap().start,
-        Some(Value::Boolean(true))
-    );
-    let (u, r, kp_i) = (
-        info.index_of("u").unwrap(),
-        info.index_of("r").unwrap(),
-        info.index_of("Kp").unwrap(),
-    );
+    assert_eq!(info.variable("mode").unwrap().start, Some(Value::Integer(1)));
+    assert_eq!(info.variable("enabled").unwrap().start, Some(Value::Boolean(true)));
+    let (u, r, kp_i) = (info.index_of("u").unwrap(), info.index_of("r").unwrap(), info.index_of("Kp").unwrap());
     assert!(info.output_depends_on(u, r));
     assert!(!info.output_depends_on(u, kp_i));
     assert_eq!(fmu.fmi_version(), "2.0");
@@ -105,12 +71,7 @@ fn model_description_is_parsed() {
 fn gauss_seidel_loop_matches_the_geometric_closed_form() {
     let b = build();
     let (kp, gain, y0) = (0.6, 0.5, 0.2);
-    let cfg = loop_config(
-        r_step(),
-        &[("CController.Kp", "0.6"), ("CPlant.y0", "0.2")],
-        3.0,
-        Scheme::GaussSeidel,
-    );
+    let cfg = loop_config(r_step(), &[("CController.Kp", "0.6"), ("CPlant.y0", "0.2")], 3.0, Scheme::GaussSeidel);
     let (cols, rows) = run_loop(&b, &cfg);
     assert_eq!(cols, ["time", "r", "u", "y"]);
     assert_eq!(rows.len(), 301);
@@ -137,12 +98,7 @@ fn jacobi_loop_has_one_sample_of_delay() {
     let b = build();
     let (kp, gain, y0, r) = (0.32, 0.5, 0.05, 1.0);
     let inputs = vec![("CController.r".parse().unwrap(), Signal::constant(r))];
-    let cfg = loop_config(
-        inputs,
-        &[("CController.Kp", "0.32"), ("CPlant.y0", "0.05")],
-        1.0,
-        Scheme::Jacobi,
-    );
+    let cfg = loop_config(inputs, &[("CController.Kp", "0.32"), ("CPlant.y0", "0.05")], 1.0, Scheme::Jacobi);
     let (_, rows) = run_loop(&b, &cfg);
     let e0 = y0 - r;
     let e1 = (y0 + gain * kp * (r - 0.0)) - r;
@@ -172,30 +128,17 @@ fn integer_and_boolean_parameters_take_effect() {
     let inputs = vec![("CController.r".parse().unwrap(), Signal::constant(1.0))];
     let cfg = loop_config(
         inputs.clone(),
-        &[
-            ("CController.mode", "2"),
-            ("CController.u_max", "0.2"),
-            ("CController.Kp", "1"),
-        ],
+        &[("CController.mode", "2"), ("CController.u_max", "0.2"), ("CController.Kp", "1")],
         0.3,
         Scheme::GaussSeidel,
     );
     let (_, rows) = run_loop(&b, &cfg);
     for (k, row) in rows.iter().enumerate() {
-        let y = if k <= 9 {
-            0.1 * k as f64
-        } else {
-            1.0 - 0.1 * 0.5f64.powi(k as i32 - 9)
-        };
+        let y = if k <= 9 { 0.1 * k as f64 } else { 1.0 - 0.1 * 0.5f64.powi(k as i32 - 9) };
         assert_relative_eq!(row[3], y, epsilon = 1e-12);
         assert!(row[2] <= 0.2 + 1e-15);
     }
-    let cfg = loop_config(
-        inputs,
-        &[("CController.enabled", "false"), ("CPlant.y0", "0.3")],
-        0.2,
-        Scheme::GaussSeidel,
-    );
+    let cfg = loop_config(inputs, &[("CController.enabled", "false"), ("CPlant.y0", "0.3")], 0.2, Scheme::GaussSeidel);
     let (_, rows) = run_loop(&b, &cfg);
     assert!(rows.iter().all(|row| row[2] == 0.0 && row[3] == 0.3));
 }
@@ -204,25 +147,13 @@ fn integer_and_boolean_parameters_take_effect() {
 fn recorded_columns_and_integer_outputs() {
     let b = build();
     let mut cfg = loop_config(r_step(), &[], 0.5, Scheme::GaussSeidel);
-    cfg.record = Some(vec![
-        "CPlant.y".parse().unwrap(),
-        "CController.y".parse().unwrap(),
-        "CController.Kp".parse().unwrap(),
-    ]);
+    cfg.record =
+        Some(vec!["CPlant.y".parse().unwrap(), "CController.y".parse().unwrap(), "CController.Kp".parse().unwrap()]);
     let c = Fmu::load(&b.controller).unwrap();
     let p = Fmu::load(&b.plant).unwrap();
-    let mut m = Master::new(
-        vec![
-            c.instantiate("CController").unwrap(),
-            p.instantiate("CPlant").unwrap(),
-        ],
-        &cfg,
-    )
-    .unwrap();
-    assert_eq!(
-        m.columns(),
-        ["time", "CPlant.y", "CController.y", "CController.Kp"]
-    );
+    let mut m =
+        Master::new(vec![c.instantiate("CController").unwrap(), p.instantiate("CPlant").unwrap()], &cfg).unwrap();
+    assert_eq!(m.columns(), ["time", "CPlant.y", "CController.y", "CController.Kp"]);
     assert_eq!(m.evaluation_order(), ["CPlant", "CController"]);
     let mut rows = Vec::new();
     m.run(|r| rows.push(r.to_vec())).unwrap();
@@ -238,14 +169,8 @@ fn csv_output_has_the_recording_header() {
     let cfg = loop_config(r_step(), &[], 0.05, Scheme::GaussSeidel);
     let c = Fmu::load(&b.controller).unwrap();
     let p = Fmu::load(&b.plant).unwrap();
-    let mut m = Master::new(
-        vec![
-            c.instantiate("CController").unwrap(),
-            p.instantiate("CPlant").unwrap(),
-        ],
-        &cfg,
-    )
-    .unwrap();
+    let mut m =
+        Master::new(vec![c.instantiate("CController").unwrap(), p.instantiate("CPlant").unwrap()], &cfg).unwrap();
     let mut out = Vec::new();
     let s = m.run_csv(&mut out).unwrap();
     assert_eq!(s.steps, 5);

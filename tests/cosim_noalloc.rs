@@ -51,22 +51,13 @@ fn stepping_the_loop_does_not_allocate() {
                 "CPlant.y -> CController.y".parse().unwrap(),
                 "CController.u -> CPlant.u".parse().unwrap(),
             ],
-            inputs: vec![(
-                "CController.r".parse().unwrap(),
-                "steps:0.1@0.5,0.05@1".parse::<Signal>().unwrap(),
-            )],
+            inputs: vec![("CController.r".parse().unwrap(), "steps:0.1@0.5,0.05@1".parse::<Signal>().unwrap())],
             stop: Some(2.0),
             scheme,
             ..Default::default()
         };
-        let mut m = Master::new(
-            vec![
-                c.instantiate("CController").unwrap(),
-                p.instantiate("CPlant").unwrap(),
-            ],
-            &cfg,
-        )
-        .unwrap();
+        let mut m =
+            Master::new(vec![c.instantiate("CController").unwrap(), p.instantiate("CPlant").unwrap()], &cfg).unwrap();
         let mut last_y = 0.0;
         let mut rows = 0;
         COUNTING.store(true, Ordering::SeqCst);
@@ -75,11 +66,7 @@ fn stepping_the_loop_does_not_allocate() {
             rows += 1;
         }
         COUNTING.store(false, Ordering::SeqCst);
-        assert_eq!(
-            ALLOCS.load(Ordering::SeqCst),
-            0,
-            "{scheme:?}: allocations while stepping"
-        );
+        assert_eq!(ALLOCS.load(Ordering::SeqCst), 0, "{scheme:?}: allocations while stepping");
         assert_eq!(rows, 201);
         // The loop did run: y settles at the last reference (gain 1, error shrinks by 0.5/step).
         approx::assert_relative_eq!(last_y, 0.05, epsilon = 1e-12);

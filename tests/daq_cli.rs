@@ -37,7 +37,23 @@ fn sim_fast_reproduces_the_native_closed_loop_exactly() {
     let dir = tempfile::tempdir().unwrap();
     let model = write_rig_model(dir.path());
     let out = dir.path().join("rec.csv");
-    let o = daq(&["--native", model.to_str().unwrap(), "--mode", "FFIDZ", "--backend", "sim", "--seed", "7", "--steps", STEPS, "--duration", "6", "--fast", "--out", out.to_str().unwrap()]);
+    let o = daq(&[
+        "--native",
+        model.to_str().unwrap(),
+        "--mode",
+        "FFIDZ",
+        "--backend",
+        "sim",
+        "--seed",
+        "7",
+        "--steps",
+        STEPS,
+        "--duration",
+        "6",
+        "--fast",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let rec = Recording::read_csv(&out).unwrap();
 
@@ -69,7 +85,9 @@ fn udp_in_real_time_matches_the_simulation() {
 
     let server = start_rig_server(dir.path(), "rt", &[]);
     let backend = format!("udp:{}", server.addr);
-    let o = daq(&[&common[..], &["--backend", &backend, "--period", "0.01", "--realtime", "--out", net.to_str().unwrap()]].concat());
+    let o =
+        daq(&[&common[..], &["--backend", &backend, "--period", "0.01", "--realtime", "--out", net.to_str().unwrap()]]
+            .concat());
     let log = server.finish();
     assert!(o.status.success(), "{}", stderr(&o));
     println!("{}", String::from_utf8_lossy(&o.stdout));
@@ -90,14 +108,26 @@ fn udp_in_real_time_matches_the_simulation() {
         assert!(close(ma.rise_s, mb.rise_s, 2.0 * TS), "rise {} vs {}", ma.rise_s, mb.rise_s);
         assert!(close(ma.settling_s, mb.settling_s, 2.0 * TS), "settling {} vs {}", ma.settling_s, mb.settling_s);
         assert!(close(ma.sse_mm, mb.sse_mm, 0.2), "sse {} vs {}", ma.sse_mm, mb.sse_mm);
-        assert!(close(ma.overshoot_pct, mb.overshoot_pct, 1.0), "overshoot {} vs {}", ma.overshoot_pct, mb.overshoot_pct);
+        assert!(
+            close(ma.overshoot_pct, mb.overshoot_pct, 1.0),
+            "overshoot {} vs {}",
+            ma.overshoot_pct,
+            mb.overshoot_pct
+        );
     }
     let j = timing_json(&net);
     let t = &j["timing"];
     let f = |k: &str, q: &str| t[k][q].as_f64().unwrap();
-    println!("jitter p50 {} µs p99 {} µs max {} µs; compute p50 {} µs p99 {} µs max {} µs; missed {}",
-        f("jitter", "p50_us"), f("jitter", "p99_us"), f("jitter", "max_us"),
-        f("compute", "p50_us"), f("compute", "p99_us"), f("compute", "max_us"), t["missed_deadlines"]);
+    println!(
+        "jitter p50 {} µs p99 {} µs max {} µs; compute p50 {} µs p99 {} µs max {} µs; missed {}",
+        f("jitter", "p50_us"),
+        f("jitter", "p99_us"),
+        f("jitter", "max_us"),
+        f("compute", "p50_us"),
+        f("compute", "p99_us"),
+        f("compute", "max_us"),
+        t["missed_deadlines"]
+    );
     assert_eq!(t["ticks"], 1000);
     // Loose on purpose: the suite runs beside other tests on 2 shared cores; the figures are reported.
     assert!(t["missed_fraction"].as_f64().unwrap() < 0.25, "missed deadlines: {t}");
@@ -118,11 +148,21 @@ fn rig_server_faults_stop_the_valve_with_exit_code_1() {
         let out = dir.path().join(format!("{kind}.csv"));
         let server = start_rig_server(dir.path(), kind, &["--fault", fault]);
         let backend = format!("udp:{}", server.addr);
-        let o = daq(&["--native", model.to_str().unwrap(), "--backend", &backend, "--steps", "0.25@0,0.35@0.2", "--out", out.to_str().unwrap()]);
+        let o = daq(&[
+            "--native",
+            model.to_str().unwrap(),
+            "--backend",
+            &backend,
+            "--steps",
+            "0.25@0,0.35@0.2",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         let log = server.finish();
         assert_eq!(o.status.code(), Some(1), "{fault}: {}", stderr(&o));
         let err = stderr(&o);
-        let line = err.lines().find(|l| l.contains("FAULT")).unwrap_or_else(|| panic!("{fault}: no fault line in {err}"));
+        let line =
+            err.lines().find(|l| l.contains("FAULT")).unwrap_or_else(|| panic!("{fault}: no fault line in {err}"));
         assert!(line.contains("valve set to null"), "{line}");
         let rec = Recording::read_csv(&out).expect("recording readable after a fault");
         let st = status_col(&rec);
@@ -145,7 +185,19 @@ fn sigterm_sends_null_and_sigkill_loses_at_most_100_ms() {
         let server = start_rig_server(dir.path(), signal, &["--idle-exit", "1"]);
         let backend = format!("udp:{}", server.addr);
         let child = Command::new(EPA)
-            .args(["daq", "--native", model.to_str().unwrap(), "--backend", &backend, "--steps", "0.25@0,0.35@0.2", "--duration", "30", "--out", out.to_str().unwrap()])
+            .args([
+                "daq",
+                "--native",
+                model.to_str().unwrap(),
+                "--backend",
+                &backend,
+                "--steps",
+                "0.25@0,0.35@0.2",
+                "--duration",
+                "30",
+                "--out",
+                out.to_str().unwrap(),
+            ])
             .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap();
@@ -212,7 +264,16 @@ fn period_mismatch_with_the_endpoint_is_refused_before_anything_moves() {
     let server = start_rig_server(dir.path(), "mismatch", &["--idle-exit", "1"]);
     let out = dir.path().join("x.csv");
     let backend = format!("udp:{}", server.addr);
-    let o = daq(&["--native", model.to_str().unwrap(), "--backend", &backend, "--steps", "0.25@0", "--out", out.to_str().unwrap()]);
+    let o = daq(&[
+        "--native",
+        model.to_str().unwrap(),
+        "--backend",
+        &backend,
+        "--steps",
+        "0.25@0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let mut server = server;
     let _ = server.child.wait();
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));

@@ -9,7 +9,9 @@ use std::sync::Arc;
 
 use daq_support::*;
 use epa::daq::protocol::cmd;
-use epa::daq::{self, FnController, HostConfig, Injection, OnFault, Profile, Recorder, RunReport, ServerMode, UdpBackend};
+use epa::daq::{
+    self, FnController, HostConfig, Injection, OnFault, Profile, Recorder, RunReport, ServerMode, UdpBackend,
+};
 use epa::recording::Recording;
 
 struct Outcome {
@@ -20,7 +22,15 @@ struct Outcome {
     commands: Vec<Received>,
 }
 
-fn run_with(name: &str, steps: &str, inj: Vec<Injection>, ticks: u64, on_fault: OnFault, tweak: impl FnOnce(&mut HostConfig), stop: Arc<AtomicBool>) -> Outcome {
+fn run_with(
+    name: &str,
+    steps: &str,
+    inj: Vec<Injection>,
+    ticks: u64,
+    on_fault: OnFault,
+    tweak: impl FnOnce(&mut HostConfig),
+    stop: Arc<AtomicBool>,
+) -> Outcome {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join(format!("{name}.csv"));
     let server = spawn_server(dir.path(), name, 0.1, ServerMode::Lockstep, inj);
@@ -124,13 +134,29 @@ fn endpoint_answers_past_the_deadline() {
 #[test]
 fn stuck_sensor_while_commanding_motion() {
     // Frozen from sample 56 (tick 55) while the controller drives the valve at 5 V towards 0.4 m.
-    let o = run_with("stuck", "0.1@0,0.4@0.5", vec![Injection::Stuck { from: 56 }], 200, OnFault::Stop, |c| c.safety.stuck_time = 0.2, Arc::new(AtomicBool::new(false)));
+    let o = run_with(
+        "stuck",
+        "0.1@0,0.4@0.5",
+        vec![Injection::Stuck { from: 56 }],
+        200,
+        OnFault::Stop,
+        |c| c.safety.stuck_time = 0.2,
+        Arc::new(AtomicBool::new(false)),
+    );
     assert_nulled(&o, "stuck_sensor", 75..=75, "unchanged for 0.200 s");
 }
 
 #[test]
 fn wait_mode_holds_null_and_keeps_recording() {
-    let o = run_with("wait", "0.25@0", vec![Injection::Stop { after: 50 }], 100, OnFault::Wait, |_| {}, Arc::new(AtomicBool::new(false)));
+    let o = run_with(
+        "wait",
+        "0.25@0",
+        vec![Injection::Stop { after: 50 }],
+        100,
+        OnFault::Wait,
+        |_| {},
+        Arc::new(AtomicBool::new(false)),
+    );
     let f = o.report.fault.as_ref().unwrap();
     assert_eq!((f.kind, f.tick), ("stale", 51));
     assert_eq!(o.report.ticks_run, 100);

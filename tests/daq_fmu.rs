@@ -27,7 +27,12 @@ fn controller_fmu() -> String {
 /// The plant FMU's defaults as a `sim` plant: the same Hammerstein model, the same start.
 fn plant_args() -> Vec<String> {
     let model = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("modelDescription").join("default_model.json");
-    vec!["--plant-model".into(), model.display().to_string(), "--y0".into(), epa::fmus::defaults::default_y0().to_string()]
+    vec![
+        "--plant-model".into(),
+        model.display().to_string(),
+        "--y0".into(),
+        epa::fmus::defaults::default_y0().to_string(),
+    ]
 }
 
 fn run(cmd: &mut Command) -> Output {
@@ -41,7 +46,14 @@ fn cosim(dir: &Path, name: &str, steps: &str, stop: f64, extra: &[&str]) -> Reco
     let out = dir.join(format!("{name}.cosim.csv"));
     run(Command::new(EPA)
         .args(["cosim", "--loop", "--fmu-dir", fmu_dir().to_str().unwrap()])
-        .args(["--input", &format!("EpaController.r=steps:{steps}"), "--stop", &stop.to_string(), "--out", out.to_str().unwrap()])
+        .args([
+            "--input",
+            &format!("EpaController.r=steps:{steps}"),
+            "--stop",
+            &stop.to_string(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .args(extra));
     Recording::read_csv(&out).unwrap()
 }
@@ -100,8 +112,20 @@ fn udp_in_real_time_for_10_s_matches_the_cosimulation() {
     let server = start_rig_server(dir.path(), "rt", &srv_refs);
     let out = dir.path().join("udp.csv");
     let o = run(Command::new(EPA).args([
-        "daq", "--fmu", &controller_fmu(), "--backend", &format!("udp:{}", server.addr), "--steps", steps, "--duration", "10",
-        "--period", "0.01", "--realtime", "--out", out.to_str().unwrap(),
+        "daq",
+        "--fmu",
+        &controller_fmu(),
+        "--backend",
+        &format!("udp:{}", server.addr),
+        "--steps",
+        steps,
+        "--duration",
+        "10",
+        "--period",
+        "0.01",
+        "--realtime",
+        "--out",
+        out.to_str().unwrap(),
     ]));
     let log = server.finish();
     println!("{}", String::from_utf8_lossy(&o.stdout));
@@ -120,9 +144,15 @@ fn udp_in_real_time_for_10_s_matches_the_cosimulation() {
         assert!(close(ma.rise_s, mb.rise_s, 2.0 * TS), "rise {} vs {}", ma.rise_s, mb.rise_s);
         assert!(close(ma.settling_s, mb.settling_s, 2.0 * TS), "settling {} vs {}", ma.settling_s, mb.settling_s);
         assert!(close(ma.sse_mm, mb.sse_mm, 0.2), "sse {} vs {}", ma.sse_mm, mb.sse_mm);
-        assert!(close(ma.overshoot_pct, mb.overshoot_pct, 1.0), "overshoot {} vs {}", ma.overshoot_pct, mb.overshoot_pct);
+        assert!(
+            close(ma.overshoot_pct, mb.overshoot_pct, 1.0),
+            "overshoot {} vs {}",
+            ma.overshoot_pct,
+            mb.overshoot_pct
+        );
     }
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(epa::daq::timing_path(&out)).unwrap()).unwrap();
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(epa::daq::timing_path(&out)).unwrap()).unwrap();
     let t = &j["timing"];
     println!("jitter {} | compute {} | missed {}", t["jitter"], t["compute"], t["missed_deadlines"]);
     assert!(t["missed_fraction"].as_f64().unwrap() < 0.05, "{t}");
@@ -135,10 +165,8 @@ fn udp_in_real_time_for_10_s_matches_the_cosimulation() {
 fn fmu_setting_errors_are_usage_errors() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x.csv");
-    for (extra, words) in [
-        (vec!["--period", "0.015"], "not a whole multiple"),
-        (vec!["--param", "nosuch=1"], "nosuch"),
-    ] {
+    for (extra, words) in [(vec!["--period", "0.015"], "not a whole multiple"), (vec!["--param", "nosuch=1"], "nosuch")]
+    {
         let o = Command::new(EPA)
             .args(["daq", "--fmu", &controller_fmu(), "--steps", "0.1@0", "--fast", "--out", out.to_str().unwrap()])
             .args(&extra)
@@ -148,7 +176,10 @@ fn fmu_setting_errors_are_usage_errors() {
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
         assert!(err.contains(words), "{extra:?}: {err}");
     }
-    let o = Command::new(EPA).args(["daq", "--fmu", "/nonexistent/C.fmu", "--steps", "0.1@0", "--out", out.to_str().unwrap()]).output().unwrap();
+    let o = Command::new(EPA)
+        .args(["daq", "--fmu", "/nonexistent/C.fmu", "--steps", "0.1@0", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("build it with ./fmu-build/build.sh"));
 }

@@ -52,7 +52,11 @@ fn sim_backend_as_fast_as_possible_reproduces_the_closed_loop_exactly() {
     let mut backend = SimBackend::new(Box::new(plant(0.1)), "Hammerstein");
     let mut ctrl = FnController::new("P + inverse dead-zone", p_control);
     let mut rec = Recorder::create(&out, TS).unwrap();
-    let report = daq::run(&cfg, &mut ctrl, &mut backend, &profile(), Some(&mut rec), &AtomicBool::new(false), &mut |m| eprintln!("{m}")).unwrap();
+    let report =
+        daq::run(&cfg, &mut ctrl, &mut backend, &profile(), Some(&mut rec), &AtomicBool::new(false), &mut |m| {
+            eprintln!("{m}")
+        })
+        .unwrap();
     drop(rec);
     assert!(report.completed, "{report:?}");
     assert_eq!(report.ticks_run, n as u64);
@@ -74,7 +78,11 @@ fn udp_endpoint_in_lockstep_reproduces_the_closed_loop_exactly() {
     let mut backend = UdpBackend::connect(&server.addr.to_string()).unwrap();
     let mut ctrl = FnController::new("P + inverse dead-zone", p_control);
     let mut rec = Recorder::create(&out, TS).unwrap();
-    let report = daq::run(&cfg, &mut ctrl, &mut backend, &profile(), Some(&mut rec), &AtomicBool::new(false), &mut |m| eprintln!("{m}")).unwrap();
+    let report =
+        daq::run(&cfg, &mut ctrl, &mut backend, &profile(), Some(&mut rec), &AtomicBool::new(false), &mut |m| {
+            eprintln!("{m}")
+        })
+        .unwrap();
     drop(rec);
     let sr = server.handle.join().unwrap();
     assert!(report.completed, "{report:?}");
@@ -109,7 +117,8 @@ fn one_millisecond_period_in_real_time_and_over_udp() {
     let mut backend = SimBackend::new(Box::new(epa::model::HammersteinSim::new(m.clone(), ts, 0.1)), "toy at 1 ms");
     let mut ctrl = FnController::new("P", p_control);
     let mut rec = Recorder::create(&out, ts).unwrap();
-    let rt = daq::run(&cfg, &mut ctrl, &mut backend, &profile, Some(&mut rec), &stop, &mut |m| eprintln!("{m}")).unwrap();
+    let rt =
+        daq::run(&cfg, &mut ctrl, &mut backend, &profile, Some(&mut rec), &stop, &mut |m| eprintln!("{m}")).unwrap();
     drop(rec);
     assert!(rt.completed, "{rt:?}");
     let t = &rt.timing;
@@ -128,13 +137,15 @@ fn one_millisecond_period_in_real_time_and_over_udp() {
     let mut s_cfg = epa::daq::ServerConfig::new("127.0.0.1:0".parse().unwrap());
     s_cfg.once = true;
     s_cfg.idle_exit = Some(std::time::Duration::from_secs(10));
-    let server = epa::daq::RigServer::bind(s_cfg, Box::new(epa::model::HammersteinSim::new(m, ts, 0.1)), false).unwrap();
+    let server =
+        epa::daq::RigServer::bind(s_cfg, Box::new(epa::model::HammersteinSim::new(m, ts, 0.1)), false).unwrap();
     let addr = server.local_addr().to_string();
     let h = std::thread::spawn(move || server.run(&AtomicBool::new(false), &mut |m| eprintln!("{m}")).unwrap());
     let mut backend = UdpBackend::connect(&addr).unwrap();
     let out2 = dir.path().join("udp1ms.csv");
     let mut rec2 = Recorder::create(&out2, ts).unwrap();
-    let r2 = daq::run(&cfg, &mut ctrl, &mut backend, &profile, Some(&mut rec2), &stop, &mut |m| eprintln!("{m}")).unwrap();
+    let r2 =
+        daq::run(&cfg, &mut ctrl, &mut backend, &profile, Some(&mut rec2), &stop, &mut |m| eprintln!("{m}")).unwrap();
     drop(rec2);
     h.join().unwrap();
     assert!(r2.completed, "{r2:?}");
@@ -153,7 +164,10 @@ fn streaming_endpoint_in_real_time() {
     let mut ctrl = FnController::new("P + inverse dead-zone", p_control);
     let mut rec = Recorder::create(&out, TS).unwrap();
     let profile = Profile::parse_steps("0.10@0,0.20@0.1").unwrap();
-    let report = daq::run(&cfg, &mut ctrl, &mut backend, &profile, Some(&mut rec), &AtomicBool::new(false), &mut |m| eprintln!("{m}")).unwrap();
+    let report = daq::run(&cfg, &mut ctrl, &mut backend, &profile, Some(&mut rec), &AtomicBool::new(false), &mut |m| {
+        eprintln!("{m}")
+    })
+    .unwrap();
     drop(rec);
     server.handle.join().unwrap();
     assert!(report.completed, "{report:?}");

@@ -2,7 +2,7 @@
 
 use epa::daq::protocol::smp;
 use epa::daq::watchdog::{Limiter, Watchdog};
-use epa::daq::{Fault, Profile, Sample, SafetyConfig};
+use epa::daq::{Fault, Profile, SafetyConfig, Sample};
 
 const TS: f64 = 0.01;
 

@@ -51,7 +51,8 @@ fn sprung(w: f64, zeta: f64) -> Hammerstein {
 
 /// The ringing period (s) of `v` about `axis`, from its first and last zero crossings.
 fn ringing_period(v: &[f64], axis: f64) -> f64 {
-    let crossings: Vec<usize> = (1..v.len()).filter(|&i| (v[i] - axis).signum() != (v[i - 1] - axis).signum()).collect();
+    let crossings: Vec<usize> =
+        (1..v.len()).filter(|&i| (v[i] - axis).signum() != (v[i - 1] - axis).signum()).collect();
     2.0 * (crossings[crossings.len() - 1] - crossings[0]) as f64 * TS / (crossings.len() - 1) as f64
 }
 
@@ -246,12 +247,15 @@ fn air_compressibility_moves_a_model_s_own_air_spring() {
     let one = nalgebra::Complex::new(1.0, 0.0);
     let a2 = epa::control::poly::from_roots(&[one, z2, z2.conj()]);
     let scale = ((one - z2) * (one - z2.conj())).re / ((one - z) * (one - z.conj())).re;
-    let reference = Hammerstein::new(DeadZone::identity(), Arx::new(a2[1..].to_vec(), vec![1e-3 * scale], 1).unwrap()).unwrap();
+    let reference =
+        Hammerstein::new(DeadZone::identity(), Arx::new(a2[1..].to_vec(), vec![1e-3 * scale], 1).unwrap()).unwrap();
     let u = input(600);
     assert_all_close(&m.simulate(&u, 0.0), &aug(reference, vec![]).simulate(&u, 0.0), 1e-9);
     // Beyond a quarter of the sampling frequency the moved spring would leave the right half of
     // the z-plane (where a load change could no longer find it): refused, by name.
-    let e = AugmentedModel::new(base, TS, vec![Effect::AirCompressibility { wn_rad_s: 200.0, zeta: 0.1 }]).unwrap_err().to_string();
+    let e = AugmentedModel::new(base, TS, vec![Effect::AirCompressibility { wn_rad_s: 200.0, zeta: 0.1 }])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("air_compressibility") && e.contains("quarter of the sampling frequency"), "{e}");
 }
 
@@ -286,8 +290,9 @@ fn load_change_slows_the_velocity_lag_and_keeps_the_gain() {
     // (m dv/dt + c v = force). Analytic reference: the velocity's exact ZOH step response.
     let (k, tau) = (0.05, 0.05);
     let p: f64 = (-TS / tau).exp();
-    let base = Hammerstein::new(DeadZone::identity(), Arx::new(vec![-(1.0 + p), p], vec![k * TS * (1.0 - p)], 1).unwrap())
-        .unwrap();
+    let base =
+        Hammerstein::new(DeadZone::identity(), Arx::new(vec![-(1.0 + p), p], vec![k * TS * (1.0 - p)], 1).unwrap())
+            .unwrap();
     let a = aug(base, vec![Effect::LoadChange { at_s: 1.0, mass_factor: 2.0 }]);
     // At rest until 1 s, then a unit command: the heavier mass's response from rest.
     let u: Vec<f64> = (0..400).map(|t| if t >= 100 { 1.0 } else { 0.0 }).collect();
@@ -354,7 +359,12 @@ fn end_stop_holds_the_piston_and_releases_it() {
 #[test]
 fn coulomb_friction_needs_breakaway_then_runs_with_the_kinetic_offset() {
     let k = 0.05;
-    let f = Effect::CoulombFriction { kinetic_v: 0.3, breakaway_v: 0.8, breakaway_charge_v_s: 0.0, stick_velocity_m_s: 0.002 };
+    let f = Effect::CoulombFriction {
+        kinetic_v: 0.3,
+        breakaway_v: 0.8,
+        breakaway_charge_v_s: 0.0,
+        stick_velocity_m_s: 0.002,
+    };
     let a = aug(integrator(k), vec![f]);
     // Below breakaway: stuck.
     let y = a.simulate(&vec![0.7; 200], 0.0);
@@ -376,7 +386,12 @@ fn breakaway_charge_is_play_on_the_integrated_flow() {
     // Charge 0.05 V·s, no command offsets, identity dead zone: the held state starts at 0, so the
     // first move spends 0.05 V·s of flow before the piston moves; at 1 V that is 5 samples, and
     // the flow from the 6th sample on moves it.
-    let f = Effect::CoulombFriction { kinetic_v: 0.0, breakaway_v: 0.0, breakaway_charge_v_s: 0.05, stick_velocity_m_s: 0.002 };
+    let f = Effect::CoulombFriction {
+        kinetic_v: 0.0,
+        breakaway_v: 0.0,
+        breakaway_charge_v_s: 0.05,
+        stick_velocity_m_s: 0.002,
+    };
     let a = aug(integrator(k), vec![f]);
     let y = a.simulate(&vec![1.0; 100], 0.0);
     assert!(y[..6].iter().all(|&v| v == 0.0), "{:?}", &y[..7]);
@@ -407,7 +422,12 @@ fn breakaway_charge_is_play_on_the_integrated_flow() {
 #[test]
 fn a_play_on_the_travel_is_a_charge_on_the_flow_of_an_integrator() {
     let (k, w) = (0.08, 0.002);
-    let charge = |c: f64| Effect::CoulombFriction { kinetic_v: 0.0, breakaway_v: 0.0, breakaway_charge_v_s: c, stick_velocity_m_s: 0.002 };
+    let charge = |c: f64| Effect::CoulombFriction {
+        kinetic_v: 0.0,
+        breakaway_v: 0.0,
+        breakaway_charge_v_s: c,
+        stick_velocity_m_s: 0.002,
+    };
     let u = input(3000);
     let by_play = aug(integrator(k), vec![Effect::Backlash { play_m: w }]).simulate(&u, 0.1);
     let by_charge = aug(integrator(k), vec![charge(w / (2.0 * k))]).simulate(&u, 0.1);
@@ -418,7 +438,8 @@ fn a_play_on_the_travel_is_a_charge_on_the_flow_of_an_integrator() {
     // Against a hand-written play of the plain integrator's travel, too.
     assert_all_close(&by_play, &play(&travel, w), 1e-12);
     // With a velocity lag the two differ by a good part of the play.
-    let lagged = Hammerstein::new(DeadZone::identity(), Arx::new(vec![-1.8, 0.8], vec![0.2 * k * TS], 1).unwrap()).unwrap();
+    let lagged =
+        Hammerstein::new(DeadZone::identity(), Arx::new(vec![-1.8, 0.8], vec![0.2 * k * TS], 1).unwrap()).unwrap();
     let a = aug(lagged.clone(), vec![Effect::Backlash { play_m: w }]).simulate(&u, 0.1);
     let b = aug(lagged, vec![charge(w / (2.0 * k))]).simulate(&u, 0.1);
     let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
@@ -430,7 +451,12 @@ fn every_effect_is_predicted_exactly_on_its_own_noise_free_data() {
     let all = vec![
         Effect::ValveSaturation { u_sat_v: 2.5 },
         Effect::DeadTime { delay_s: 0.033 },
-        Effect::CoulombFriction { kinetic_v: 0.2, breakaway_v: 0.5, breakaway_charge_v_s: 0.02, stick_velocity_m_s: 0.003 },
+        Effect::CoulombFriction {
+            kinetic_v: 0.2,
+            breakaway_v: 0.5,
+            breakaway_charge_v_s: 0.02,
+            stick_velocity_m_s: 0.003,
+        },
         Effect::DirectionAsymmetry { asymmetry: 0.1 },
         Effect::SupplyPressureDrift { pressure_rate_per_s: -0.01 },
         Effect::LoadChange { at_s: 2.0, mass_factor: 1.6 },
@@ -492,7 +518,12 @@ fn stepping_simulator_matches_the_batch_simulation() {
         vec![
             Effect::DeadTime { delay_s: 0.027 },
             Effect::ValveSaturation { u_sat_v: 2.2 },
-            Effect::CoulombFriction { kinetic_v: 0.2, breakaway_v: 0.5, breakaway_charge_v_s: 0.02, stick_velocity_m_s: 0.003 },
+            Effect::CoulombFriction {
+                kinetic_v: 0.2,
+                breakaway_v: 0.5,
+                breakaway_charge_v_s: 0.02,
+                stick_velocity_m_s: 0.003,
+            },
             Effect::Backlash { play_m: 0.001 },
             Effect::SensorDrift { rate_m_s: 1e-4 },
         ],

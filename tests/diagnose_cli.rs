@@ -37,7 +37,11 @@ fn p(dir: &Path, name: &str) -> String {
 
 fn run(args: &[&str]) -> (i32, String, String) {
     let o = epa().args(args).output().expect("run epa");
-    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into(), String::from_utf8_lossy(&o.stderr).into())
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into(),
+        String::from_utf8_lossy(&o.stderr).into(),
+    )
 }
 
 #[test]
@@ -50,9 +54,24 @@ fn concealed_dead_time_is_named_fitted_and_improves_the_fit() {
     // README's worked example is exactly this.
     ok(&["rig", "--kind", "ident", "--duration", "60", "--effect", "dead_time=0.03", "--out", &p(d, "id.csv")]);
     ok(&["identify", "--recording", &p(d, "id.csv"), "--out", &p(d, "model.json")]);
-    ok(&["rig", "--kind", "steps", "--model", &p(d, "model.json"), "--duration", "40", "--seed", "2", "--effect", "dead_time=0.03", "--out", &p(d, "steps.csv")]);
+    ok(&[
+        "rig",
+        "--kind",
+        "steps",
+        "--model",
+        &p(d, "model.json"),
+        "--duration",
+        "40",
+        "--seed",
+        "2",
+        "--effect",
+        "dead_time=0.03",
+        "--out",
+        &p(d, "steps.csv"),
+    ]);
     ok(&["diagnose", "--model", &p(d, "model.json"), "--recording", &p(d, "steps.csv"), "--out", &p(d, "diag")]);
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("diag/diagnosis.json")).unwrap()).unwrap();
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("diag/diagnosis.json")).unwrap()).unwrap();
     let top = &j["findings"][0];
     assert_eq!(top["effect"], "dead_time", "{j:#}");
     let params = top["parameters"].as_array().unwrap();
@@ -61,8 +80,28 @@ fn concealed_dead_time_is_named_fitted_and_improves_the_fit() {
     assert!(d.join("diag/report.html").exists());
     // The augmented model predicts the recording better than the plain one (`epa simulate`).
     let aug = d.join("diag").join(j["augmented_model"].as_str().unwrap());
-    ok(&["simulate", "--model", &aug.display().to_string(), "--recording", &p(d, "steps.csv"), "--horizon", "50", "--out", &p(d, "aug.csv")]);
-    ok(&["simulate", "--model", &p(d, "model.json"), "--recording", &p(d, "steps.csv"), "--horizon", "50", "--out", &p(d, "plain.csv")]);
+    ok(&[
+        "simulate",
+        "--model",
+        &aug.display().to_string(),
+        "--recording",
+        &p(d, "steps.csv"),
+        "--horizon",
+        "50",
+        "--out",
+        &p(d, "aug.csv"),
+    ]);
+    ok(&[
+        "simulate",
+        "--model",
+        &p(d, "model.json"),
+        "--recording",
+        &p(d, "steps.csv"),
+        "--horizon",
+        "50",
+        "--out",
+        &p(d, "plain.csv"),
+    ]);
     let y = epa::recording::Recording::read_csv(&d.join("steps.csv")).unwrap().y;
     let rms = |f: &str| {
         let mut r = csv::Reader::from_path(d.join(f)).unwrap();
@@ -78,11 +117,19 @@ fn diagnoses_a_dead_time_and_writes_the_contract_files() {
     let dir = tempfile::tempdir().unwrap();
     let (m, c) = write_case(dir.path(), vec![Effect::DeadTime { delay_s: 0.04 }], 24.0);
     let out = dir.path().join("diag");
-    let (code, stdout, stderr) =
-        run(&["diagnose", "--model", m.to_str().unwrap(), "--recording", c.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let (code, stdout, stderr) = run(&[
+        "diagnose",
+        "--model",
+        m.to_str().unwrap(),
+        "--recording",
+        c.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
     assert!(stdout.contains("dead time of about 40 ms"), "{stdout}");
-    let d: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("diagnosis.json")).unwrap()).unwrap();
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("diagnosis.json")).unwrap()).unwrap();
     let f = &d["findings"][0];
     assert_eq!(f["effect"], "dead_time");
     let delay = f["parameters"][0]["value"].as_f64().unwrap();
@@ -110,10 +157,18 @@ fn bad_input_exits_with_code_2_and_names_the_problem() {
     let (m, c) = write_case(dir.path(), vec![], 12.0);
     let out = dir.path().join("o");
     let args = |model: &Path, rec: &Path| -> Vec<String> {
-        ["diagnose", "--model", model.to_str().unwrap(), "--recording", rec.to_str().unwrap(), "--out", out.to_str().unwrap()]
-            .iter()
-            .map(|s| s.to_string())
-            .collect()
+        [
+            "diagnose",
+            "--model",
+            model.to_str().unwrap(),
+            "--recording",
+            rec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
     };
     let check = |a: Vec<String>, needle: &str| {
         let a: Vec<&str> = a.iter().map(|s| s.as_str()).collect();

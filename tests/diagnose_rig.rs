@@ -54,11 +54,26 @@ fn diagnose_each_seed_with(
 
 /// Checks the claim above for one effect: right name or silence, parameter `param` in `truth`,
 /// held-out fit improved, named on at least `min_named` of `seeds`; on the proofs' rig.
-fn named_or_silent(seeds: &[u64], spec: &str, effect: &str, param: &str, truth: std::ops::RangeInclusive<f64>, min_named: usize) {
+fn named_or_silent(
+    seeds: &[u64],
+    spec: &str,
+    effect: &str,
+    param: &str,
+    truth: std::ops::RangeInclusive<f64>,
+    min_named: usize,
+) {
     named_or_silent_on(&pipe::rig_config(), seeds, spec, effect, param, truth, min_named)
 }
 
-fn named_or_silent_on(cfg: &RigConfig, seeds: &[u64], spec: &str, effect: &str, param: &str, truth: std::ops::RangeInclusive<f64>, min_named: usize) {
+fn named_or_silent_on(
+    cfg: &RigConfig,
+    seeds: &[u64],
+    spec: &str,
+    effect: &str,
+    param: &str,
+    truth: std::ops::RangeInclusive<f64>,
+    min_named: usize,
+) {
     named_or_silent_with(cfg, &pipe::Pipeline::proofs(cfg), seeds, spec, effect, param, truth, min_named)
 }
 
@@ -81,7 +96,10 @@ fn named_or_silent_with(
         };
         let value = top.parameters.iter().find(|p| p.name == param).map_or(f64::NAN, |p| p.value);
         let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
-        eprintln!("{spec} seed {seed}: top {} {param} = {value:.4} (truth {truth:?}); 0.5 s RMS {before:.4} → {after:.4} m", top.effect);
+        eprintln!(
+            "{spec} seed {seed}: top {} {param} = {value:.4} (truth {truth:?}); 0.5 s RMS {before:.4} → {after:.4} m",
+            top.effect
+        );
         let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
         assert!(names.iter().all(|n| *n == effect), "{spec} seed {seed}: findings {names:?}, expected only {effect}");
         assert!(truth.contains(&value), "{spec} seed {seed}: {param} = {value}, truth {truth:?}");
@@ -163,7 +181,16 @@ fn rich_model_clean_rig_gives_no_finding() {
 #[test]
 fn rich_model_valve_saturation_is_named_and_measured() {
     let cfg = pipe::rig_config();
-    named_or_silent_with(&cfg, &pipe::Pipeline::rich(&cfg), &SEEDS_5, "valve_saturation=3", "valve_saturation", "u_sat_v", 2.6..=3.4, 4);
+    named_or_silent_with(
+        &cfg,
+        &pipe::Pipeline::rich(&cfg),
+        &SEEDS_5,
+        "valve_saturation=3",
+        "valve_saturation",
+        "u_sat_v",
+        2.6..=3.4,
+        4,
+    );
 }
 
 /// The richer pipeline keeps the dead-time proof, and measures it without the third-order
@@ -171,7 +198,16 @@ fn rich_model_valve_saturation_is_named_and_measured() {
 #[test]
 fn rich_model_dead_time_is_named_and_measured() {
     let cfg = pipe::rig_config();
-    named_or_silent_with(&cfg, &pipe::Pipeline::rich(&cfg), &SEEDS_5, "dead_time=0.03", "dead_time", "delay_s", 0.025..=0.035, 4);
+    named_or_silent_with(
+        &cfg,
+        &pipe::Pipeline::rich(&cfg),
+        &SEEDS_5,
+        "dead_time=0.03",
+        "dead_time",
+        "delay_s",
+        0.025..=0.035,
+        4,
+    );
 }
 
 /// A heavier load from 18 s into the step test on: +20 kg on the 9.2 kg moving mass (piston 1 kg +
@@ -190,7 +226,9 @@ fn rich_model_load_change_is_named_located_and_measured() {
     let cfg = pipe::rig_config();
     let truth_mu = (9.2 + 20.0) / 9.2;
     let mut named = 0;
-    for (seed, d) in diagnose_each_seed_with(&cfg, &pipe::Pipeline::rich(&cfg), &[1, 2, 3, 4, 5, 6], Some("load_change=27:20")) {
+    for (seed, d) in
+        diagnose_each_seed_with(&cfg, &pipe::Pipeline::rich(&cfg), &[1, 2, 3, 4, 5, 6], Some("load_change=27:20"))
+    {
         let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
         assert!(
             names.iter().all(|n| *n == "load_change" || *n == "supply_pressure_drift"),
@@ -203,7 +241,10 @@ fn rich_model_load_change_is_named_located_and_measured() {
         let value = |name: &str| top.parameters.iter().find(|p| p.name == name).map_or(f64::NAN, |p| p.value);
         let (at, mu) = (value("at_s"), value("mass_factor"));
         let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
-        eprintln!("load_change seed {seed}: top {} at {at:.2} s, mass × {mu:.2}; 0.5 s RMS {before:.4} → {after:.4} m", top.effect);
+        eprintln!(
+            "load_change seed {seed}: top {} at {at:.2} s, mass × {mu:.2}; 0.5 s RMS {before:.4} → {after:.4} m",
+            top.effect
+        );
         assert!((at - 18.0).abs() <= 3.2, "seed {seed}: at_s = {at}, truth 18 s ± 3.2 s");
         assert!((mu - truth_mu).abs() <= 0.35, "seed {seed}: mass_factor = {mu}, truth {truth_mu:.2} ± 0.35");
         assert!(after < before, "seed {seed}: held-out fit did not improve ({before} → {after})");
@@ -230,7 +271,9 @@ fn supply_pressure_sets_the_identified_air_spring() {
     eprintln!("air spring {:.1} → {:.1} rad/s, ratio {ratio:.3} (√(400/600) = {expected:.3})", w(&high), w(&low));
     assert!((ratio - expected).abs() < 0.03 * expected, "spring ratio {ratio:.3}, expected {expected:.3} ± 3 %");
     let velocity = |m: &epa::model::ModelFile| {
-        let y = epa::model::augmented::AugmentedModel::new(m.hammerstein(), m.ts, vec![]).unwrap().simulate(&[2.5; 100], 0.0);
+        let y = epa::model::augmented::AugmentedModel::new(m.hammerstein(), m.ts, vec![])
+            .unwrap()
+            .simulate(&[2.5; 100], 0.0);
         (y[99] - y[69]) / (30.0 * m.ts)
     };
     let v = velocity(&low) / velocity(&high);
@@ -280,7 +323,10 @@ fn rich_model_supply_pressure_drift_is_named_and_measured() {
         let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
         eprintln!("supply drift seed {seed}: {rate:.5} /s = {pa_s:.0} Pa/s (truth {truth:.5}, {rate_pa_s}); 0.5 s RMS {before:.4} → {after:.4} m");
         assert!((rate - truth).abs() <= 0.15 * truth.abs(), "seed {seed}: rate {rate:.5} /s, truth {truth:.5} ± 15 %");
-        assert!((pa_s - rate_pa_s).abs() <= 0.15 * rate_pa_s.abs(), "seed {seed}: {pa_s:.0} Pa/s, truth {rate_pa_s} ± 15 %");
+        assert!(
+            (pa_s - rate_pa_s).abs() <= 0.15 * rate_pa_s.abs(),
+            "seed {seed}: {pa_s:.0} Pa/s, truth {rate_pa_s} ± 15 %"
+        );
         assert!(after < before, "seed {seed}: held-out fit did not improve ({before} → {after})");
         named += 1;
     }
@@ -307,7 +353,13 @@ fn rich_model_air_compressibility_is_named_and_measured() {
     };
     let runs: Vec<(u64, f64, epa::diagnose::Diagnosis)> = [1, 2, 3, 4, 5, 6]
         .par_iter()
-        .map(|&seed| (seed, identified_spring(seed), pipe::run(&pipe::record_with(&cfg, &effects, seed, &pipeline), seed).diagnosis))
+        .map(|&seed| {
+            (
+                seed,
+                identified_spring(seed),
+                pipe::run(&pipe::record_with(&cfg, &effects, seed, &pipeline), seed).diagnosis,
+            )
+        })
         .collect();
     let mut named = 0;
     for (seed, truth, d) in runs {
@@ -368,7 +420,10 @@ fn rich_model_coulomb_friction_is_named_and_measured() {
             1e3 * truth
         );
         let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
-        assert!(names.iter().all(|n| *n == "coulomb_friction"), "seed {seed}: findings {names:?}, expected only coulomb_friction");
+        assert!(
+            names.iter().all(|n| *n == "coulomb_friction"),
+            "seed {seed}: findings {names:?}, expected only coulomb_friction"
+        );
         assert!((travel / truth - 1.0).abs() <= 0.35, "seed {seed}: travel {travel} m, physics {truth} m ± 35 %");
         assert!(after < before, "seed {seed}: held-out fit did not improve ({before} → {after})");
         named += 1;
@@ -419,8 +474,10 @@ fn rig_dead_time_and_direction_asymmetry_together_are_both_named() {
     let mut effects = Effects::none();
     effects.parse_assignment("dead_time=0.03").unwrap();
     effects.parse_assignment("direction_asymmetry=0.7").unwrap();
-    let runs: Vec<(u64, epa::diagnose::Diagnosis)> =
-        [1u64, 2, 3, 4].par_iter().map(|&seed| (seed, pipe::run(&pipe::record(&cfg, &effects, seed), seed).diagnosis)).collect();
+    let runs: Vec<(u64, epa::diagnose::Diagnosis)> = [1u64, 2, 3, 4]
+        .par_iter()
+        .map(|&seed| (seed, pipe::run(&pipe::record(&cfg, &effects, seed), seed).diagnosis))
+        .collect();
     let mut both = 0;
     for (seed, d) in runs {
         let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();

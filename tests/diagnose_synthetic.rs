@@ -36,7 +36,12 @@ fn cases() -> Vec<(Effect, &'static str, f64, f64)> {
         (Effect::DeadTime { delay_s: 0.03 }, "delay_s", 0.03, 0.005),
         (Effect::ValveSaturation { u_sat_v: 3.5 }, "u_sat_v", 3.5, 0.2),
         (
-            Effect::CoulombFriction { kinetic_v: 0.0, breakaway_v: 0.0, breakaway_charge_v_s: 0.03, stick_velocity_m_s: 0.005 },
+            Effect::CoulombFriction {
+                kinetic_v: 0.0,
+                breakaway_v: 0.0,
+                breakaway_charge_v_s: 0.03,
+                stick_velocity_m_s: 0.005,
+            },
             "breakaway_charge_v_s",
             0.03,
             0.006,
@@ -120,7 +125,13 @@ fn two_effects_at_once_are_both_found() {
         eprintln!("found {} {:?} {:?}", f.effect, f.parameters.iter().map(|p| p.value).collect::<Vec<_>>(), f.score);
     }
     for r in &d.rejected {
-        eprintln!("rejected {} {:?} {:?} {}", r.effect, r.parameters.iter().map(|p| p.value).collect::<Vec<_>>(), r.score, r.reason);
+        eprintln!(
+            "rejected {} {:?} {:?} {}",
+            r.effect,
+            r.parameters.iter().map(|p| p.value).collect::<Vec<_>>(),
+            r.score,
+            r.reason
+        );
     }
     assert!(names.contains(&"dead_time") && names.contains(&"backlash"), "{names:?}");
     assert_eq!(d.findings.len(), 2, "{names:?}");
@@ -137,7 +148,6 @@ fn two_effects_at_once_are_both_found() {
     eprintln!("{}", d.summary);
 }
 
-
 /// A model whose mode is off for the whole recording (the plant's mass × 1.5 from the start) is
 /// no load change: before any fitted change time the recording either agrees with the heavier mass
 /// as well or holds too little motion to tell, so the load-change candidate must not be named
@@ -150,7 +160,14 @@ fn a_mode_off_throughout_is_not_named_a_load_change() {
         .map(|seed| {
             let d = run(vec![Effect::LoadChange { at_s: 0.0, mass_factor: 1.5 }], seed).diagnosis;
             let reasons = d.rejected.iter().filter(|r| r.effect == "load_change").map(|r| r.reason.clone()).collect();
-            (seed, d.findings.iter().map(|f| format!("{} {:?}", f.effect, f.parameters.iter().map(|p| p.value).collect::<Vec<_>>())).collect(), reasons)
+            (
+                seed,
+                d.findings
+                    .iter()
+                    .map(|f| format!("{} {:?}", f.effect, f.parameters.iter().map(|p| p.value).collect::<Vec<_>>()))
+                    .collect(),
+                reasons,
+            )
         })
         .collect();
     for (seed, names, reasons) in &found {

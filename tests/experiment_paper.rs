@@ -33,12 +33,24 @@ fn ffidz_sweep_no_overshoot_below_the_heaviest_load_and_times_grow_with_distance
     assert_eq!(res.sweep.len(), 20, "5 loads × 4 distances");
     for run in &res.sweep {
         let m = &run.metrics;
-        assert!(m.rise_s.is_finite() && m.settling_s.is_finite(), "{} kg {} m: did not settle: {m:?}", run.load_kg, run.distance_m);
+        assert!(
+            m.rise_s.is_finite() && m.settling_s.is_finite(),
+            "{} kg {} m: did not settle: {m:?}",
+            run.load_kg,
+            run.distance_m
+        );
         if run.load_kg < 23.5 {
             // "No overshoot": the peak stays within 1 mm of the final value, the size of the
             // residual hunting in the dead band (the paper's 23.5 kg runs overshoot by 3–17 %).
             let over_mm = m.overshoot_pct / 100.0 * run.distance_m * 1000.0;
-            assert!(over_mm < 1.0, "{} kg, {} mm: overshoot {:.2} mm ({:.1} %)", run.load_kg, run.distance_m * 1e3, over_mm, m.overshoot_pct);
+            assert!(
+                over_mm < 1.0,
+                "{} kg, {} mm: overshoot {:.2} mm ({:.1} %)",
+                run.load_kg,
+                run.distance_m * 1e3,
+                over_mm,
+                m.overshoot_pct
+            );
         }
     }
     // Transient time grows with the distance, at every load (rise 25 → 200 mm at every load; settling 50 → 200 mm).
@@ -80,7 +92,11 @@ fn ffidz_transient_times_grow_with_load_at_the_long_distances() {
             loads
                 .iter()
                 .map(|&l| {
-                    let run = res.sweep.iter().find(|r| r.load_kg == l && (r.distance_m * 1e3 - d_mm).abs() < 1e-6).expect("swept");
+                    let run = res
+                        .sweep
+                        .iter()
+                        .find(|r| r.load_kg == l && (r.distance_m * 1e3 - d_mm).abs() < 1e-6)
+                        .expect("swept");
                     f(&run.metrics)
                 })
                 .collect()
@@ -89,11 +105,17 @@ fn ffidz_transient_times_grow_with_load_at_the_long_distances() {
             let settling = at(d_mm, &|m| m.settling_s);
             let rho = spearman(&loads, &settling);
             println!("seed {seed}, {d_mm} mm: settling {settling:.2?} s, rho {rho:.2}");
-            assert!(settling[4] > settling[0] && rho >= 0.6, "seed {seed}, {d_mm} mm: settling not growing with load: {settling:.2?} (rho {rho:.2})");
+            assert!(
+                settling[4] > settling[0] && rho >= 0.6,
+                "seed {seed}, {d_mm} mm: settling not growing with load: {settling:.2?} (rho {rho:.2})"
+            );
         }
         let rise = at(200.0, &|m| m.rise_s);
         let rho = spearman(&loads, &rise);
-        assert!(rise[4] > rise[0] && rho >= 0.6, "seed {seed}, 200 mm: rise not growing with load: {rise:.2?} (rho {rho:.2})");
+        assert!(
+            rise[4] > rise[0] && rho >= 0.6,
+            "seed {seed}, 200 mm: rise not growing with load: {rise:.2?} (rho {rho:.2})"
+        );
     }
 }
 
@@ -104,20 +126,40 @@ fn findings(res: &ExperimentResult) -> [(&'static str, bool); 4] {
     let ordering = ff < ng && ng < pp && ff < 0.3 * pp;
     let settled_no_overshoot = res.sweep.iter().all(|r| {
         let m = &r.metrics;
-        m.rise_s.is_finite() && m.settling_s.is_finite() && (r.load_kg >= 23.5 || m.overshoot_pct / 100.0 * r.distance_m * 1e3 < 1.0)
+        m.rise_s.is_finite()
+            && m.settling_s.is_finite()
+            && (r.load_kg >= 23.5 || m.overshoot_pct / 100.0 * r.distance_m * 1e3 < 1.0)
     });
     let loads = epa::experiment::paper::LOADS_KG;
-    let by_load = |l: f64| -> Vec<&epa::control::StepMetrics> { res.sweep.iter().filter(|r| r.load_kg == l).map(|r| &r.metrics).collect() };
+    let by_load = |l: f64| -> Vec<&epa::control::StepMetrics> {
+        res.sweep.iter().filter(|r| r.load_kg == l).map(|r| &r.metrics).collect()
+    };
     let distance = loads.iter().all(|&l| {
         let m = by_load(l);
         m.windows(2).all(|w| w[1].rise_s > w[0].rise_s) && (l >= 23.5 || m[3].settling_s > m[1].settling_s)
     });
     let at = |d_mm: f64, f: fn(&epa::control::StepMetrics) -> f64| -> Vec<f64> {
-        loads.iter().map(|&l| f(&res.sweep.iter().find(|r| r.load_kg == l && (r.distance_m * 1e3 - d_mm).abs() < 1e-6).unwrap().metrics)).collect()
+        loads
+            .iter()
+            .map(|&l| {
+                f(&res
+                    .sweep
+                    .iter()
+                    .find(|r| r.load_kg == l && (r.distance_m * 1e3 - d_mm).abs() < 1e-6)
+                    .unwrap()
+                    .metrics)
+            })
+            .collect()
     };
     let grows = |v: Vec<f64>| v[4] > v[0] && spearman(&loads, &v) >= 0.6;
-    let load = grows(at(100.0, |m| m.settling_s)) && grows(at(200.0, |m| m.settling_s)) && grows(at(200.0, |m| m.rise_s));
-    [("error ordering", ordering), ("settled, no overshoot", settled_no_overshoot), ("distance trend", distance), ("load trend", load)]
+    let load =
+        grows(at(100.0, |m| m.settling_s)) && grows(at(200.0, |m| m.settling_s)) && grows(at(200.0, |m| m.rise_s));
+    [
+        ("error ordering", ordering),
+        ("settled, no overshoot", settled_no_overshoot),
+        ("distance trend", distance),
+        ("load trend", load),
+    ]
 }
 
 /// The defaults were chosen on seeds 1–4, with seeds 5–16 ranking the candidates; 17–40 were first

@@ -25,12 +25,8 @@ fn metadata() -> serde_json::Value {
 /// src/c/include of the fmi-rs package this crate depends on (found with `cargo metadata`).
 fn official_include_dir() -> PathBuf {
     let meta = metadata();
-    let pkg = meta["packages"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|p| p["name"] == "fmi-rs")
-        .expect("fmi-rs is a dependency");
+    let pkg =
+        meta["packages"].as_array().unwrap().iter().find(|p| p["name"] == "fmi-rs").expect("fmi-rs is a dependency");
     let dir = Path::new(pkg["manifest_path"].as_str().unwrap()).parent().unwrap().join("src/c/include");
     assert!(dir.join("fmi2Functions.h").is_file(), "{} has no fmi2Functions.h", dir.display());
     dir
@@ -40,8 +36,10 @@ fn generate_header(out: &Path) {
     let mut config = cbindgen::Config { language: cbindgen::Language::C, usize_is_size_t: true, ..Default::default() };
     // The int-typed wrappers are the header's enums (received as ints so no value is UB in Rust).
     config.export.exclude = vec!["FmuTypeArg".into(), "StatusKindArg".into()];
-    config.export.rename =
-        HashMap::from([("FmuTypeArg".to_string(), "fmi2Type".to_string()), ("StatusKindArg".to_string(), "fmi2StatusKind".to_string())]);
+    config.export.rename = HashMap::from([
+        ("FmuTypeArg".to_string(), "fmi2Type".to_string()),
+        ("StatusKindArg".to_string(), "fmi2StatusKind".to_string()),
+    ]);
     config.include_guard = Some("EPA_FMI2_EXPORTS_H".into());
     cbindgen::Builder::new()
         .with_config(config)
@@ -67,7 +65,10 @@ fn official_cs_functions(include: &Path) -> Vec<String> {
     let mut section = "";
     let mut names = Vec::new();
     for line in text.lines() {
-        if line.starts_with("Common Functions") || line.contains("Functions for FMI2 for Model Exchange") || line.contains("Functions for FMI2 for Co-Simulation") {
+        if line.starts_with("Common Functions")
+            || line.contains("Functions for FMI2 for Model Exchange")
+            || line.contains("Functions for FMI2 for Co-Simulation")
+        {
             section = line;
         }
         let l = line.trim();
@@ -101,7 +102,8 @@ fn header_compiles_with_the_official_fmi2_functions_h() {
     }
 
     let check = dir.join("check.c");
-    std::fs::write(&check, "#include \"fmi2Functions.h\"\n#include \"epa_fmi2.h\"\nint main(void) { return 0; }\n").unwrap();
+    std::fs::write(&check, "#include \"fmi2Functions.h\"\n#include \"epa_fmi2.h\"\nint main(void) { return 0; }\n")
+        .unwrap();
     let inc = format!("-I{}", include.display());
     let inc2 = format!("-I{}", dir.display());
     let out = gcc(&["-std=c99", "-Wall", "-Wextra", "-Werror", "-fsyntax-only", &inc, &inc2, check.to_str().unwrap()]);
@@ -169,7 +171,8 @@ int main(int argc, char **argv) {
 #[test]
 fn a_c_host_runs_the_plant_and_receives_the_reasons() {
     // Build the cdylib (cargo test builds the rlib only); the lock is free while tests run.
-    let status = Command::new(env!("CARGO")).args(["build", "--lib"]).current_dir(manifest_dir()).status().expect("cargo build");
+    let status =
+        Command::new(env!("CARGO")).args(["build", "--lib"]).current_dir(manifest_dir()).status().expect("cargo build");
     assert!(status.success());
     let lib_dir = PathBuf::from(metadata()["target_directory"].as_str().unwrap()).join("debug");
     assert!(lib_dir.join("libepa.so").is_file(), "{} has no libepa.so", lib_dir.display());
@@ -181,14 +184,28 @@ fn a_c_host_runs_the_plant_and_receives_the_reasons() {
     let inc = format!("-I{}", official_include_dir().display());
     let l = format!("-L{}", lib_dir.display());
     let rpath = format!("-Wl,-rpath,{}", lib_dir.display());
-    let out = gcc(&["-std=c99", "-Wall", "-Werror", &inc, src.to_str().unwrap(), "-o", exe.to_str().unwrap(), &l, &rpath, "-lepa"]);
+    let out = gcc(&[
+        "-std=c99",
+        "-Wall",
+        "-Werror",
+        &inc,
+        src.to_str().unwrap(),
+        "-o",
+        exe.to_str().unwrap(),
+        &l,
+        &rpath,
+        "-lepa",
+    ]);
     assert!(out.status.success(), "gcc: {}", String::from_utf8_lossy(&out.stderr));
 
     let guid = epa::fmus::MODELS.iter().find(|m| m.info().identifier == "EpaPlant").unwrap().guid();
     let run = Command::new(&exe).arg(&guid).output().unwrap();
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(run.status.success(), "host exited with {:?}\n{stdout}", run.status.code());
-    assert!(stdout.contains("LOG bad 3 logStatusError fmi2Instantiate: GUID {nope} matches none of the models"), "{stdout}");
+    assert!(
+        stdout.contains("LOG bad 3 logStatusError fmi2Instantiate: GUID {nope} matches none of the models"),
+        "{stdout}"
+    );
     assert!(stdout.contains("LOG plant 3 logStatusError fmi2DoStep: illegal call sequence"), "{stdout}");
     assert!(stdout.contains("not a whole multiple of the sample period"), "{stdout}");
     assert!(stdout.contains("ERRORS 3"), "{stdout}");

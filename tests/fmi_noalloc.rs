@@ -100,7 +100,8 @@ fn get_set_and_do_step_do_not_allocate() {
     assert_eq!(allocations(|| drop(std::hint::black_box(Box::new(1u64)))), 1);
 
     let cb = Callbacks { logger: None, allocate: None, free: None, step_finished: None, env: std::ptr::null_mut() };
-    let (cr, cy, cu, ch) = (vr::<EpaController>("r"), vr::<EpaController>("y"), vr::<EpaController>("u"), vr::<EpaController>("H"));
+    let (cr, cy, cu, ch) =
+        (vr::<EpaController>("r"), vr::<EpaController>("y"), vr::<EpaController>("u"), vr::<EpaController>("H"));
     let cmode = vr::<EpaController>("mode");
     let (pu, py, pnk) = (vr::<EpaPlant>("u"), vr::<EpaPlant>("y"), vr::<EpaPlant>("nk"));
     let ts = match EpaPlant::info().variable_by_name("Ts").and_then(|v| v.start) {

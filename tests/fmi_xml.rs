@@ -36,12 +36,8 @@ fn xml_is_well_formed_and_indices_point_at_the_right_variables() {
                 Event::Eof => break,
                 Event::Start(e) | Event::Empty(e) => {
                     let tag = e.name().as_ref().to_string();
-                    let attr = |k: &str| {
-                        e.attributes()
-                            .flatten()
-                            .find(|a| a.key.as_ref() == k)
-                            .map(|a| a.value.to_string())
-                    };
+                    let attr =
+                        |k: &str| e.attributes().flatten().find(|a| a.key.as_ref() == k).map(|a| a.value.to_string());
                     match tag.as_str() {
                         "ScalarVariable" => names.push(attr("name").unwrap()),
                         "Outputs" => in_outputs = true,

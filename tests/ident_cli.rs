@@ -98,7 +98,19 @@ fn identify_writes_a_model_that_simulate_reproduces() {
     let dir = tempfile::tempdir().unwrap();
     let (csv, _) = good_csv(dir.path());
     let model = dir.path().join("model.json");
-    let o = epa(&["identify", "--recording", csv.to_str().unwrap(), "--out", model.to_str().unwrap(), "--seed", "4", "--na", "2", "--nb", "2"]);
+    let o = epa(&[
+        "identify",
+        "--recording",
+        csv.to_str().unwrap(),
+        "--out",
+        model.to_str().unwrap(),
+        "--seed",
+        "4",
+        "--na",
+        "2",
+        "--nb",
+        "2",
+    ]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     for needle in ["b_l =", "b_r =", "a = [", "one-step", "50-step", "free run", "held-out tail"] {
@@ -112,7 +124,17 @@ fn identify_writes_a_model_that_simulate_reproduces() {
 
     // The 50-step prediction written by `epa simulate` has the fit figure identify reported.
     let sim = dir.path().join("s.csv");
-    let o = epa(&["simulate", "--model", model.to_str().unwrap(), "--recording", csv.to_str().unwrap(), "--out", sim.to_str().unwrap(), "--horizon", "50"]);
+    let o = epa(&[
+        "simulate",
+        "--model",
+        model.to_str().unwrap(),
+        "--recording",
+        csv.to_str().unwrap(),
+        "--out",
+        sim.to_str().unwrap(),
+        "--horizon",
+        "50",
+    ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let (time, yhat) = read_time_y(&sim);
     let rec = Recording::read_csv(&csv).unwrap();
@@ -126,7 +148,20 @@ fn identify_writes_a_model_that_simulate_reproduces() {
 
     // Same seed, same model.
     let again = dir.path().join("again.json");
-    let o = epa(&["identify", "--recording", csv.to_str().unwrap(), "--out", again.to_str().unwrap(), "--seed", "4", "--na", "2", "--nb", "2", "--json"]);
+    let o = epa(&[
+        "identify",
+        "--recording",
+        csv.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+        "--seed",
+        "4",
+        "--na",
+        "2",
+        "--nb",
+        "2",
+        "--json",
+    ]);
     assert_eq!(o.status.code(), Some(0));
     assert_eq!(std::fs::read_to_string(&again).unwrap(), std::fs::read_to_string(&model).unwrap());
     assert!(ModelFile::from_json(&String::from_utf8_lossy(&o.stdout)).is_ok(), "--json prints the model");
@@ -156,7 +191,15 @@ fn simulate_predicts_a_noise_free_recording_exactly() {
     let rec = Recording::read_csv(&csv).unwrap(); // what the binary sees
     for horizon in [Some("1"), Some("50"), Some("400"), None] {
         let out = dir.path().join("s.csv");
-        let mut args = vec!["simulate", "--model", model.to_str().unwrap(), "--recording", csv.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        let mut args = vec![
+            "simulate",
+            "--model",
+            model.to_str().unwrap(),
+            "--recording",
+            csv.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
         if let Some(k) = horizon {
             args.extend(["--horizon", k]);
         }
@@ -176,7 +219,15 @@ fn simulate_refuses_what_it_cannot_do() {
     let (csv, _) = good_csv(dir.path());
     let out = dir.path().join("s.csv");
     let run = |model: &Path, extra: &[&str]| {
-        let mut a = vec!["simulate", "--model", model.to_str().unwrap(), "--recording", csv.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        let mut a = vec![
+            "simulate",
+            "--model",
+            model.to_str().unwrap(),
+            "--recording",
+            csv.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
         a.extend(extra);
         epa(&a)
     };

@@ -3,7 +3,9 @@
 mod ident_support;
 
 use approx::assert_relative_eq;
-use epa::ident::{free_run_from, nrmse_fit, nrmse_fit_all, record_closed_loop, Excitation, Multisine, PositionHold, RandomSteps};
+use epa::ident::{
+    free_run_from, nrmse_fit, nrmse_fit_all, record_closed_loop, Excitation, Multisine, PositionHold, RandomSteps,
+};
 use epa::model::{HammersteinSim, Plant};
 use ident_support::*;
 
@@ -13,7 +15,13 @@ fn paper_multisine_values_by_hand() {
     // u(t) = 3 cos(2π·0.05t) + 0.8 cos(2π·0.5t) + 0.5 cos(2π·0.2t)
     assert_relative_eq!(m.value(0.0), 4.3, epsilon = 1e-12);
     assert_relative_eq!(m.value(10.0), -3.0 + 0.8 + 0.5, epsilon = 1e-12);
-    assert_relative_eq!(m.value(1.25), 3.0 * (0.125 * std::f64::consts::PI).cos() + 0.8 * (1.25 * std::f64::consts::PI).cos() + 0.5 * (0.5 * std::f64::consts::PI).cos(), epsilon = 1e-12);
+    assert_relative_eq!(
+        m.value(1.25),
+        3.0 * (0.125 * std::f64::consts::PI).cos()
+            + 0.8 * (1.25 * std::f64::consts::PI).cos()
+            + 0.5 * (0.5 * std::f64::consts::PI).cos(),
+        epsilon = 1e-12
+    );
     let s = Excitation::paper().samples(2001, 0.01).unwrap();
     assert_relative_eq!(s[1000], m.value(10.0), epsilon = 1e-12);
 }
@@ -99,7 +107,11 @@ fn nrmse_fit_by_hand() {
     assert_relative_eq!(nrmse_fit_all(&y, &y).unwrap(), 100.0);
     assert_relative_eq!(nrmse_fit_all(&y, &[2.5; 4]).unwrap(), 0.0, epsilon = 1e-12);
     // ‖y − ŷ‖ = 1 (one sample off by 1), ‖y − ȳ‖ = √5.
-    assert_relative_eq!(nrmse_fit_all(&y, &[1.0, 2.0, 3.0, 5.0]).unwrap(), 100.0 * (1.0 - 1.0 / 5f64.sqrt()), epsilon = 1e-12);
+    assert_relative_eq!(
+        nrmse_fit_all(&y, &[1.0, 2.0, 3.0, 5.0]).unwrap(),
+        100.0 * (1.0 - 1.0 / 5f64.sqrt()),
+        epsilon = 1e-12
+    );
     assert_relative_eq!(nrmse_fit(&y, &[0.0, 2.0, 3.0, 0.0], &[1, 2]).unwrap(), 100.0);
     assert!(nrmse_fit(&y, &y, &[]).is_none());
     assert!(nrmse_fit_all(&[1.0; 3], &[1.0; 3]).is_none());

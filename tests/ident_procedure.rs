@@ -46,7 +46,8 @@ fn recovers_the_truth_from_equation_error_noise_across_seeds() {
     let tol = Tol { breakpoint: 0.03, slope: 0.01, a: 2e-3, b_rel: 0.08, gain_rel: 0.02 };
     for seed in 1..=5 {
         let rec = equation_noise_recording(60.0, 2e-5, seed);
-        let id = identify(&rec, &IdentConfig { pso: PsoConfig { seed, ..Default::default() }, ..truth_orders() }).unwrap();
+        let id =
+            identify(&rec, &IdentConfig { pso: PsoConfig { seed, ..Default::default() }, ..truth_orders() }).unwrap();
         println!(
             "seed {seed}: dz ({:.4}, {:.4}, {:.4}, {:.4}) a {:?} b {:?} fits 1-step {:.3} {}-step {:.3} free {:.3}; rls/ls {:.1e}",
             id.model.deadzone.b_l, id.model.deadzone.b_r, id.model.deadzone.m_l, id.model.deadzone.m_r,
@@ -57,7 +58,11 @@ fn recovers_the_truth_from_equation_error_noise_across_seeds() {
         assert!(id.fit.on_validation_data);
         assert_eq!(id.fit.samples_rejected, 0);
         assert_eq!(id.fit.k_step_horizon, 50);
-        assert!(id.fit.one_step_fit_pct > 99.9 && id.fit.k_step_fit_pct > 95.0 && id.fit.free_run_fit_pct > 90.0, "{:?}", id.fit);
+        assert!(
+            id.fit.one_step_fit_pct > 99.9 && id.fit.k_step_fit_pct > 95.0 && id.fit.free_run_fit_pct > 90.0,
+            "{:?}",
+            id.fit
+        );
         assert!(id.rls_ls_rel_diff < 1e-8, "final RLS vs LS {}", id.rls_ls_rel_diff);
         // The fitting part is 70 % of the recording, minus the first rows needing a full history.
         assert_eq!(id.fit_end, 4200);
@@ -114,9 +119,8 @@ fn end_stop_samples_are_rejected_and_that_matters() {
         // Without rejection the stops corrupt the model: on the validation windows clear of the
         // stops (where the model should hold), its 50-step prediction is clearly worse.
         let naive = identify(&rec, &IdentConfig { end_stops: None, ..truth_orders() }).unwrap();
-        let clear: Vec<usize> = (4200..rec.len())
-            .filter(|&t| rec.y[t - 52..=t].iter().all(|&v| v > 0.005 && v < 0.495))
-            .collect();
+        let clear: Vec<usize> =
+            (4200..rec.len()).filter(|&t| rec.y[t - 52..=t].iter().all(|&v| v > 0.005 && v < 0.495)).collect();
         assert!(clear.len() > 500);
         let fit = |m: &Hammerstein| epa::ident::nrmse_fit(&rec.y, &m.predict(&rec.u, &rec.y, 50), &clear).unwrap();
         let (good, bad) = (fit(&id.model), fit(&naive.model));
@@ -130,9 +134,18 @@ fn end_stop_samples_are_rejected_and_that_matters() {
 #[test]
 fn k_step_cost_also_recovers_the_truth() {
     let rec = equation_noise_recording(40.0, 2e-5, 3);
-    let cfg = IdentConfig { cost: PredictionCost::KStep(10), pso: PsoConfig { particles: 20, iterations: 40, ..Default::default() }, ..truth_orders() };
+    let cfg = IdentConfig {
+        cost: PredictionCost::KStep(10),
+        pso: PsoConfig { particles: 20, iterations: 40, ..Default::default() },
+        ..truth_orders()
+    };
     let id = identify(&rec, &cfg).unwrap();
-    check(&id.model, &truth(), &Tol { breakpoint: 0.05, slope: 0.02, a: 3e-3, b_rel: 0.1, gain_rel: 0.03 }, "k-step cost");
+    check(
+        &id.model,
+        &truth(),
+        &Tol { breakpoint: 0.05, slope: 0.02, a: 3e-3, b_rel: 0.1, gain_rel: 0.03 },
+        "k-step cost",
+    );
 }
 
 #[test]
@@ -162,7 +175,10 @@ fn model_file_reproduces_its_fit_figures() {
     let (d, e) = (m.deadzone, t.deadzone);
     assert!(close(&[d.b_l, d.b_r, d.m_l, d.m_r], &[e.b_l, e.b_r, e.m_l, e.m_r]));
     let f = mf.fit.as_ref().unwrap();
-    assert!(close(&[f.k_step_fit_pct, f.one_step_fit_pct, f.free_run_fit_pct], &[id.fit.k_step_fit_pct, id.fit.one_step_fit_pct, id.fit.free_run_fit_pct]));
+    assert!(close(
+        &[f.k_step_fit_pct, f.one_step_fit_pct, f.free_run_fit_pct],
+        &[id.fit.k_step_fit_pct, id.fit.one_step_fit_pct, id.fit.free_run_fit_pct]
+    ));
     assert_eq!((f.samples_used, f.samples_rejected, f.on_validation_data), (id.fit.samples_used, 0, true));
     assert!(mf.source.as_deref().unwrap().contains("held-out tail 4200..6000"));
     // The k-step figure is what `Hammerstein::predict` gives on the recording (operating point y[0]):

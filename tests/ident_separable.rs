@@ -16,7 +16,10 @@ fn signals(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
     let nd = Normal::new(0.0, 1.0).unwrap();
     let f: Vec<f64> = (0..4).map(|_| rng.gen_range(0.005..0.1)).collect();
     let u: Vec<f64> = (0..n)
-        .map(|k| f.iter().enumerate().map(|(i, fi)| (4.0 / (i + 1) as f64) * (fi * k as f64 + i as f64).sin()).sum::<f64>() * 0.6)
+        .map(|k| {
+            f.iter().enumerate().map(|(i, fi)| (4.0 / (i + 1) as f64) * (fi * k as f64 + i as f64).sin()).sum::<f64>()
+                * 0.6
+        })
         .collect();
     let mut y = vec![0.2];
     let mut v = 0.0;
@@ -29,7 +32,16 @@ fn signals(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
 
 #[allow(clippy::too_many_arguments)]
 /// MATLAB form: (y(t) − y0) = −Σ a_i (y(t−i) − y0) + Σ b_j u_d(t − nk − j + 1), solved by QR.
-fn matlab_form(u: &[f64], y: &[f64], y0: f64, rows: &[usize], dz: &DeadZone, na: usize, nb: usize, nk: usize) -> (Vec<f64>, Vec<f64>, f64) {
+fn matlab_form(
+    u: &[f64],
+    y: &[f64],
+    y0: f64,
+    rows: &[usize],
+    dz: &DeadZone,
+    na: usize,
+    nb: usize,
+    nk: usize,
+) -> (Vec<f64>, Vec<f64>, f64) {
     let p = na + nb;
     let phi = DMatrix::from_fn(rows.len(), p, |r, c| {
         let t = rows[r];

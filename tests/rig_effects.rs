@@ -17,10 +17,7 @@ const V0: f64 = 2.0e-5;
 const G: f64 = 9.80665;
 
 fn quiet(load: f64) -> RigConfig {
-    RigConfig {
-        noise_std_m: 0.0,
-        ..RigConfig::with_load(load)
-    }
+    RigConfig { noise_std_m: 0.0, ..RigConfig::with_load(load) }
 }
 
 /// `quiet` with the seals' viscous friction only (100 N·s/m, not the default's 350 that also
@@ -28,10 +25,7 @@ fn quiet(load: f64) -> RigConfig {
 /// the full-opening exhaust is no longer choked (the choked-speed formula does not apply), and
 /// the air spring no longer rings.
 fn lightly_damped(load: f64) -> RigConfig {
-    RigConfig {
-        viscous_n_s_per_m: 100.0,
-        ..quiet(load)
-    }
+    RigConfig { viscous_n_s_per_m: 100.0, ..quiet(load) }
 }
 
 fn build(cfg: &RigConfig, e: &Effects) -> Rig {
@@ -50,23 +44,15 @@ fn hold(r: &mut Rig, u: f64, n: usize) -> Vec<RigState> {
 /// Rig at rest with a given net pressure force (valve closed).
 fn with_force(cfg: RigConfig, force: f64) -> RigConfig {
     let p_b = 3.5e5;
-    RigConfig {
-        p_a0_pa: Some((p_b * A_ANN + P_ATM * A_ROD + force) / A_CAP),
-        p_b0_pa: Some(p_b),
-        ..cfg
-    }
+    RigConfig { p_a0_pa: Some((p_b * A_ANN + P_ATM * A_ROD + force) / A_CAP), p_b0_pa: Some(p_b), ..cfg }
 }
 
 /// Mean speed over [0.9, 1.15] m of a 1.2 m stroke at full command, exhaust pre-charged near its
 /// steady pressure (see rig_physics.rs): the choked-exhaust steady speed.
 fn steady_speed(e: &Effects, u: f64) -> f64 {
     let stroke = 1.2;
-    let mut cfg = RigConfig {
-        stroke_m: stroke,
-        ts: 1e-3,
-        x0_m: if u > 0.0 { 0.0 } else { stroke },
-        ..lightly_damped(3.1)
-    };
+    let mut cfg =
+        RigConfig { stroke_m: stroke, ts: 1e-3, x0_m: if u > 0.0 { 0.0 } else { stroke }, ..lightly_damped(3.1) };
     if u > 0.0 {
         cfg.p_b0_pa = Some(4.9e5);
     } else {
@@ -99,18 +85,11 @@ fn nominal_choked_speed(area: f64) -> f64 {
 #[test]
 fn coulomb_friction_raises_breakaway_and_slows_motion() {
     let extra = 30.0;
-    let e = Effects {
-        coulomb_friction: Some(extra),
-        ..Effects::none()
-    };
+    let e = Effects { coulomb_friction: Some(extra), ..Effects::none() };
     let load = 8.2;
     let nominal_breakaway = 26.0 + 0.02 * load * G;
     let r = build(&quiet(load), &e);
-    assert_relative_eq!(
-        r.breakaway_force(),
-        nominal_breakaway + 1.3 * extra,
-        max_relative = 1e-12
-    );
+    assert_relative_eq!(r.breakaway_force(), nominal_breakaway + 1.3 * extra, max_relative = 1e-12);
     // A force between the two breakaway levels moves the nominal rig only.
     let f = nominal_breakaway + 0.5 * 1.3 * extra;
     let cfg = with_force(quiet(load), f);
@@ -131,15 +110,8 @@ fn coulomb_friction_raises_breakaway_and_slows_motion() {
 #[test]
 fn dead_time_shifts_the_response_by_exactly_that_delay() {
     let h = 1e-4; // explicit fine step: sample = internal step
-    let cfg = RigConfig {
-        ts: h,
-        dt_internal_s: h,
-        ..quiet(8.2)
-    };
-    let e = Effects {
-        dead_time: Some(0.05),
-        ..Effects::none()
-    };
+    let cfg = RigConfig { ts: h, dt_internal_s: h, ..quiet(8.2) };
+    let e = Effects { dead_time: Some(0.05), ..Effects::none() };
     let mut nominal = build(&cfg, &Effects::none());
     let mut delayed = build(&cfg, &e);
     assert_relative_eq!(delayed.effective_dead_time(), 0.05, epsilon = 1e-12);
@@ -147,43 +119,23 @@ fn dead_time_shifts_the_response_by_exactly_that_delay() {
     let xs_d: Vec<f64> = hold(&mut delayed, 3.0, 3000).iter().map(|s| s.x).collect();
     let first = |xs: &[f64]| xs.iter().position(|&x| x != 0.25).unwrap() as f64 * h;
     let shift = first(&xs_d) - first(&xs_n);
-    assert!(
-        (shift - 0.05).abs() <= h + 1e-12,
-        "first motion delayed by {shift} s"
-    );
+    assert!((shift - 0.05).abs() <= h + 1e-12, "first motion delayed by {shift} s");
     // The system is time-invariant from rest: the whole trajectory is the shifted nominal one.
     let n = 500;
     for k in 0..xs_n.len() - n {
         assert_relative_eq!(xs_d[k + n], xs_n[k], epsilon = 1e-12);
     }
     // A delay that is not a multiple of the internal step is rounded to the nearest one.
-    let odd = Effects {
-        dead_time: Some(0.012_34),
-        ..Effects::none()
-    };
-    assert_relative_eq!(
-        build(&cfg, &odd).effective_dead_time(),
-        0.0123,
-        epsilon = 1e-12
-    );
-    let coarse = RigConfig {
-        dt_internal_s: 2e-4,
-        ..quiet(8.2)
-    };
-    assert_relative_eq!(
-        build(&coarse, &odd).effective_dead_time(),
-        0.0124,
-        epsilon = 1e-12
-    );
+    let odd = Effects { dead_time: Some(0.012_34), ..Effects::none() };
+    assert_relative_eq!(build(&cfg, &odd).effective_dead_time(), 0.0123, epsilon = 1e-12);
+    let coarse = RigConfig { dt_internal_s: 2e-4, ..quiet(8.2) };
+    assert_relative_eq!(build(&coarse, &odd).effective_dead_time(), 0.0124, epsilon = 1e-12);
 }
 
 #[test]
 fn valve_saturation_caps_the_speed_at_the_metering_ratio() {
     let sat = 2.5;
-    let e = Effects {
-        valve_saturation: Some(sat),
-        ..Effects::none()
-    };
+    let e = Effects { valve_saturation: Some(sat), ..Effects::none() };
     // Linear metering beyond b_r: opening (2.5 − 0.8)/(5 − 0.8) of full, speed in proportion.
     let ratio = (sat - 0.8) / (5.0 - 0.8);
     let v = steady_speed(&e, 5.0);
@@ -202,16 +154,10 @@ fn valve_saturation_caps_the_speed_at_the_metering_ratio() {
 fn backlash_lets_the_piston_reverse_before_the_load_follows() {
     let w = 0.002;
     let h = RigConfig::default().dt_internal_s;
-    let e = Effects {
-        backlash: Some(w),
-        ..Effects::none()
-    };
+    let e = Effects { backlash: Some(w), ..Effects::none() };
     // Lightly damped: with the default carriage friction the extension ends with no play left on
     // the reversal side (gap_before = w/2, `needed` = 0), so there would be nothing to measure.
-    let cfg = RigConfig {
-        ts: h,
-        ..lightly_damped(8.2)
-    };
+    let cfg = RigConfig { ts: h, ..lightly_damped(8.2) };
     let steps = |t: f64| (t / h).round() as usize;
     let mut r = build(&cfg, &e);
     // Extend, then settle with the valve closed, then reverse.
@@ -225,10 +171,7 @@ fn backlash_lets_the_piston_reverse_before_the_load_follows() {
     assert_eq!((rest.v, rest.v_load), (0.0, 0.0));
     let gap_before = rest.x_load - rest.x;
     let reverse = hold(&mut r, -3.0, steps(0.3));
-    let k_load = reverse
-        .iter()
-        .position(|s| (s.x_load - rest.x_load).abs() > 1e-12)
-        .expect("load never followed");
+    let k_load = reverse.iter().position(|s| (s.x_load - rest.x_load).abs() > 1e-12).expect("load never followed");
     // Until then the piston alone travelled back across the play …
     for s in &reverse[..k_load] {
         assert_relative_eq!(s.x_load, rest.x_load, epsilon = 1e-12);
@@ -242,11 +185,7 @@ fn backlash_lets_the_piston_reverse_before_the_load_follows() {
         "piston travelled {piston_travel} before the load moved; play left {needed}"
     );
     // … and the load then moves with the piston, the play taken up on the other side.
-    assert_relative_eq!(
-        reverse[k_load + 100].x_load - reverse[k_load + 100].x,
-        0.5 * w,
-        epsilon = 1e-12
-    );
+    assert_relative_eq!(reverse[k_load + 100].x_load - reverse[k_load + 100].x, 0.5 * w, epsilon = 1e-12);
     // Nominal rig: the sensed position reacts immediately.
     let mut n = build(&cfg, &Effects::none());
     hold(&mut n, 3.0, steps(0.3));
@@ -254,10 +193,7 @@ fn backlash_lets_the_piston_reverse_before_the_load_follows() {
     let x_rest = n.state().x;
     let rev_n = hold(&mut n, -3.0, steps(0.3));
     let k_n = rev_n.iter().position(|s| s.x != x_rest).unwrap();
-    assert!(
-        k_n < k_load,
-        "nominal load followed after {k_n} steps, with play after {k_load}"
-    );
+    assert!(k_n < k_load, "nominal load followed after {k_n} steps, with play after {k_load}");
 }
 
 /// A play in the sensor's coupling changes only what is read: the motion is the nominal rig's,
@@ -266,14 +202,8 @@ fn backlash_lets_the_piston_reverse_before_the_load_follows() {
 #[test]
 fn sensor_backlash_delays_the_reading_and_leaves_the_motion_alone() {
     let w = 0.002;
-    let cfg = RigConfig {
-        ts: RigConfig::default().dt_internal_s,
-        ..lightly_damped(8.2)
-    };
-    let e = Effects {
-        sensor_backlash: Some(w),
-        ..Effects::none()
-    };
+    let cfg = RigConfig { ts: RigConfig::default().dt_internal_s, ..lightly_damped(8.2) };
+    let e = Effects { sensor_backlash: Some(w), ..Effects::none() };
     let mut nominal = build(&cfg, &Effects::none());
     let mut played = build(&cfg, &e);
     assert_eq!(e.active(), vec!["backlash"]);
@@ -329,10 +259,7 @@ fn sensor_backlash_delays_the_reading_and_leaves_the_motion_alone() {
 #[test]
 fn supply_pressure_drift_ramps_the_supply_and_weakens_the_drive() {
     let rate = -5000.0;
-    let e = Effects {
-        supply_pressure_drift: Some(rate),
-        ..Effects::none()
-    };
+    let e = Effects { supply_pressure_drift: Some(rate), ..Effects::none() };
     let cfg = quiet(8.2);
     let mut r = build(&cfg, &e);
     // Parked on the extended stop with the supply path open, chamber A follows the supply.
@@ -369,13 +296,7 @@ fn supply_pressure_drift_ramps_the_supply_and_weakens_the_drive() {
 
 #[test]
 fn load_change_makes_the_rig_behave_like_the_heavier_rig() {
-    let e = Effects {
-        load_change: Some(LoadChange {
-            at_s: 1.0,
-            delta_kg: 15.0,
-        }),
-        ..Effects::none()
-    };
+    let e = Effects { load_change: Some(LoadChange { at_s: 1.0, delta_kg: 15.0 }), ..Effects::none() };
     let mut changed = build(&quiet(8.2), &e);
     let mut light = build(&quiet(8.2), &Effects::none());
     let mut heavy = build(&quiet(23.2), &Effects::none());
@@ -391,28 +312,14 @@ fn load_change_makes_the_rig_behave_like_the_heavier_rig() {
         // Picked up at rest: from then on exactly the 23.2 kg rig.
         assert_relative_eq!(c[k].x, hv[k].x, epsilon = 1e-12);
     }
-    assert!(
-        c[20].x < l[20].x,
-        "heavier load should be behind: {} vs {}",
-        c[20].x,
-        l[20].x
-    );
+    assert!(c[20].x < l[20].x, "heavier load should be behind: {} vs {}", c[20].x, l[20].x);
 }
 
 #[test]
 fn load_picked_up_in_motion_conserves_momentum() {
     let h = RigConfig::default().dt_internal_s;
-    let e = Effects {
-        load_change: Some(LoadChange {
-            at_s: 0.3,
-            delta_kg: 15.0,
-        }),
-        ..Effects::none()
-    };
-    let cfg = RigConfig {
-        ts: h,
-        ..quiet(8.2)
-    };
+    let e = Effects { load_change: Some(LoadChange { at_s: 0.3, delta_kg: 15.0 }), ..Effects::none() };
+    let cfg = RigConfig { ts: h, ..quiet(8.2) };
     let mut r = build(&cfg, &e);
     let traj = hold(&mut r, 4.0, (0.4 / h) as usize);
     let k = traj.iter().position(|s| s.load_kg > 8.2 + 1e-9).unwrap();
@@ -425,10 +332,7 @@ fn load_picked_up_in_motion_conserves_momentum() {
 #[test]
 fn sensor_drift_offsets_the_reading_linearly_and_leaves_the_physics_alone() {
     let rate = 2e-4;
-    let e = Effects {
-        sensor_drift: Some(rate),
-        ..Effects::none()
-    };
+    let e = Effects { sensor_drift: Some(rate), ..Effects::none() };
     let cfg = RigConfig::with_load(8.2); // noisy: same seed, same noise draws
     let mut a = Rig::new(&cfg, &Effects::none(), 9).unwrap();
     let mut b = Rig::new(&cfg, &e, 9).unwrap();
@@ -444,20 +348,9 @@ fn sensor_drift_offsets_the_reading_linearly_and_leaves_the_physics_alone() {
 #[test]
 fn direction_asymmetry_scales_one_direction_only() {
     let g = 0.6;
-    let e = Effects {
-        direction_asymmetry: Some(g),
-        ..Effects::none()
-    };
-    assert_relative_eq!(
-        steady_speed(&e, 5.0),
-        g * nominal_choked_speed(A_ANN),
-        max_relative = 0.02
-    );
-    assert_relative_eq!(
-        steady_speed(&e, -5.0),
-        nominal_choked_speed(A_CAP),
-        max_relative = 0.01
-    );
+    let e = Effects { direction_asymmetry: Some(g), ..Effects::none() };
+    assert_relative_eq!(steady_speed(&e, 5.0), g * nominal_choked_speed(A_ANN), max_relative = 0.02);
+    assert_relative_eq!(steady_speed(&e, -5.0), nominal_choked_speed(A_CAP), max_relative = 0.01);
 }
 
 #[test]
@@ -471,10 +364,7 @@ fn air_compressibility_softens_the_air_spring() {
         ..with_force(quiet(8.2), 5.0)
     };
     let period = |extra: f64| {
-        let e = Effects {
-            air_compressibility: if extra > 0.0 { Some(extra) } else { None },
-            ..Effects::none()
-        };
+        let e = Effects { air_compressibility: if extra > 0.0 { Some(extra) } else { None }, ..Effects::none() };
         let mut r = build(&frictionless, &e);
         let s0 = r.state();
         let traj = hold(&mut r, 0.0, 400);
@@ -504,76 +394,27 @@ fn soft_end_stop_holds_the_piston_at_its_static_deflection() {
         (0.3, StopSide::Upper, 0.1, 5.0, (P_S - P_ATM) * A_CAP),
         (0.2, StopSide::Lower, 0.4, -5.0, -(P_S - P_ATM) * A_ANN),
     ] {
-        let e = Effects {
-            end_stop: Some(SoftStop::new(pos, side)),
-            ..Effects::none()
-        };
-        let cfg = RigConfig {
-            x0_m: x0,
-            ..quiet(8.2)
-        };
+        let e = Effects { end_stop: Some(SoftStop::new(pos, side)), ..Effects::none() };
+        let cfg = RigConfig { x0_m: x0, ..quiet(8.2) };
         let mut r = build(&cfg, &e);
         let s = *hold(&mut r, u, 300).last().unwrap();
         // Static balance on the buffer: stall force = k·deflection ± friction.
         let lo = pos + (stall - friction.copysign(stall)) / k;
         let hi = pos + (stall + friction.copysign(stall)) / k;
         let (lo, hi) = (lo.min(hi), lo.max(hi));
-        assert!(
-            s.v == 0.0 && (lo..=hi).contains(&s.x),
-            "x = {} not in [{lo}, {hi}]",
-            s.x
-        );
+        assert!(s.v == 0.0 && (lo..=hi).contains(&s.x), "x = {} not in [{lo}, {hi}]", s.x);
     }
 }
 
 #[test]
 fn out_of_range_effects_are_rejected_by_name() {
     let cases = [
-        (
-            Effects {
-                valve_saturation: Some(7.0),
-                ..Effects::none()
-            },
-            "valve_saturation",
-        ),
-        (
-            Effects {
-                backlash: Some(-1e-3),
-                ..Effects::none()
-            },
-            "backlash",
-        ),
-        (
-            Effects {
-                sensor_backlash: Some(0.02),
-                ..Effects::none()
-            },
-            "sensor_backlash",
-        ),
-        (
-            Effects {
-                dead_time: Some(f64::INFINITY),
-                ..Effects::none()
-            },
-            "dead_time",
-        ),
-        (
-            Effects {
-                air_compressibility: Some(1.0),
-                ..Effects::none()
-            },
-            "air_compressibility",
-        ),
-        (
-            Effects {
-                load_change: Some(LoadChange {
-                    at_s: -1.0,
-                    delta_kg: 1.0,
-                }),
-                ..Effects::none()
-            },
-            "load_change",
-        ),
+        (Effects { valve_saturation: Some(7.0), ..Effects::none() }, "valve_saturation"),
+        (Effects { backlash: Some(-1e-3), ..Effects::none() }, "backlash"),
+        (Effects { sensor_backlash: Some(0.02), ..Effects::none() }, "sensor_backlash"),
+        (Effects { dead_time: Some(f64::INFINITY), ..Effects::none() }, "dead_time"),
+        (Effects { air_compressibility: Some(1.0), ..Effects::none() }, "air_compressibility"),
+        (Effects { load_change: Some(LoadChange { at_s: -1.0, delta_kg: 1.0 }), ..Effects::none() }, "load_change"),
     ];
     for (e, name) in cases {
         match Rig::new(&RigConfig::default(), &e, 0) {
@@ -604,15 +445,11 @@ fn all_effects_together_stay_physical() {
     // Both plays are `backlash` in the vocabulary.
     assert_eq!(e.active().len(), 10);
     let mut r = Rig::new(&RigConfig::with_load(13.4), &e, 1).unwrap();
-    let u: Vec<f64> = (0..3000)
-        .map(|k| 4.0 * ((k as f64) * 0.013).sin() + ((k / 97) % 3) as f64 - 1.0)
-        .collect();
+    let u: Vec<f64> = (0..3000).map(|k| 4.0 * ((k as f64) * 0.013).sin() + ((k / 97) % 3) as f64 - 1.0).collect();
     for &uk in &u {
         r.step(uk);
         let s = r.state();
-        assert!(
-            s.x.is_finite() && s.p_a.is_finite() && s.p_b.is_finite() && r.output().is_finite()
-        );
+        assert!(s.x.is_finite() && s.p_a.is_finite() && s.p_b.is_finite() && r.output().is_finite());
         assert!((0.0..=0.5).contains(&s.x));
         assert!(s.p_a >= P_ATM * 0.999 && s.p_b >= P_ATM * 0.999);
     }

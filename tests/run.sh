@@ -10,6 +10,13 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/python" -m pip install -q --disable-pip-version-check -r tests/python/requirements.txt
 
+echo "== Formatting (rustfmt.toml)"
+if cargo fmt --version >/dev/null 2>&1; then
+  cargo fmt --check
+else
+  echo "rustfmt is not installed: formatting not checked"
+fi
+
 echo "== Rust tests"
 cargo test --locked
 

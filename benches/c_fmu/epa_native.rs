@@ -10,20 +10,14 @@ use epa::model::{Arx, DeadZone, Hammerstein, HammersteinSim};
 fn real(info: &ModelInfo, name: &str) -> Result<f64, String> {
     match info.variable(name).and_then(|v| v.start.clone()) {
         Some(Value::Real(x)) => Ok(x),
-        other => Err(format!(
-            "{}: no Real start value for {name} ({other:?})",
-            info.model_identifier
-        )),
+        other => Err(format!("{}: no Real start value for {name} ({other:?})", info.model_identifier)),
     }
 }
 
 fn int(info: &ModelInfo, name: &str) -> Result<i64, String> {
     match info.variable(name).and_then(|v| v.start.clone()) {
         Some(Value::Integer(x)) => Ok(x as i64),
-        other => Err(format!(
-            "{}: no Integer start value for {name} ({other:?})",
-            info.model_identifier
-        )),
+        other => Err(format!("{}: no Integer start value for {name} ({other:?})", info.model_identifier)),
     }
 }
 
@@ -52,35 +46,18 @@ pub fn model_of(info: &ModelInfo) -> Result<(Hammerstein, f64), String> {
         real(info, "deadzone.m_r")?,
     )
     .map_err(|e| e.to_string())?;
-    let arx = Arx::new(
-        coefficients(info, "a")?,
-        coefficients(info, "b")?,
-        int(info, "nk")? as usize,
-    )
-    .map_err(|e| e.to_string())?;
-    Ok((
-        Hammerstein::new(dz, arx).map_err(|e| e.to_string())?,
-        real(info, "Ts")?,
-    ))
+    let arx = Arx::new(coefficients(info, "a")?, coefficients(info, "b")?, int(info, "nk")? as usize)
+        .map_err(|e| e.to_string())?;
+    Ok((Hammerstein::new(dz, arx).map_err(|e| e.to_string())?, real(info, "Ts")?))
 }
 
 /// The native controller and plant equivalent to the two FMUs' defaults.
-pub fn native_pair(
-    ctrl: &ModelInfo,
-    plant: &ModelInfo,
-) -> Result<(Controller, HammersteinSim), String> {
+pub fn native_pair(ctrl: &ModelInfo, plant: &ModelInfo) -> Result<(Controller, HammersteinSim), String> {
     let (design_model, ts) = model_of(ctrl)?;
     let spec = ControllerSpec {
-        poles: PoleSpec {
-            zeta: real(ctrl, "poles.zeta")?,
-            wn: real(ctrl, "poles.wn")?,
-        },
-        mode: Mode::from_index(int(ctrl, "mode")?)
-            .ok_or("controller: mode start value is not 1, 2 or 3")?,
-        comp: CompensatorParams {
-            lc: real(ctrl, "lc")?,
-            e_se: real(ctrl, "e_se")?,
-        },
+        poles: PoleSpec { zeta: real(ctrl, "poles.zeta")?, wn: real(ctrl, "poles.wn")? },
+        mode: Mode::from_index(int(ctrl, "mode")?).ok_or("controller: mode start value is not 1, 2 or 3")?,
+        comp: CompensatorParams { lc: real(ctrl, "lc")?, e_se: real(ctrl, "e_se")? },
         u_max: real(ctrl, "u_max")?,
     };
     let c = Controller::new(&design_model, &spec, ts).map_err(|e| e.to_string())?;

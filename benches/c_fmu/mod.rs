@@ -9,9 +9,7 @@ use std::process::Command;
 
 /// This folder (C sources and model descriptions).
 pub fn source_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("benches")
-        .join("c_fmu")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("benches").join("c_fmu")
 }
 
 /// The folder holding `fmi2Functions.h`: `$EPA_FMI2_HEADERS`, else fmi-rs's `src/c/include`
@@ -26,15 +24,8 @@ pub fn fmi2_headers() -> Result<PathBuf, String> {
         .ok_or("neither CARGO_HOME nor HOME is set")?;
     let src = cargo_home.join("registry").join("src");
     let mut found = Vec::new();
-    for reg in std::fs::read_dir(&src)
-        .map_err(|e| format!("{}: {e}", src.display()))?
-        .flatten()
-    {
-        for krate in std::fs::read_dir(reg.path())
-            .into_iter()
-            .flatten()
-            .flatten()
-        {
+    for reg in std::fs::read_dir(&src).map_err(|e| format!("{}: {e}", src.display()))?.flatten() {
+        for krate in std::fs::read_dir(reg.path()).into_iter().flatten().flatten() {
             let name = krate.file_name().to_string_lossy().into_owned();
             let inc = krate.path().join("src").join("c").join("include");
             if name.starts_with("fmi-rs-") && inc.join("fmi2Functions.h").is_file() {
@@ -43,12 +34,7 @@ pub fn fmi2_headers() -> Result<PathBuf, String> {
         }
     }
     found.sort();
-    found.pop().ok_or_else(|| {
-        format!(
-            "no fmi-rs-*/src/c/include/fmi2Functions.h under {}",
-            src.display()
-        )
-    })
+    found.pop().ok_or_else(|| format!("no fmi-rs-*/src/c/include/fmi2Functions.h under {}", src.display()))
 }
 
 /// Compiles one model file into a shared library.
@@ -68,10 +54,7 @@ pub fn compile(model_c: &str, out_so: &Path) -> Result<(), String> {
         .output()
         .map_err(|e| format!("cannot run gcc: {e}"))?;
     if !out.status.success() {
-        return Err(format!(
-            "gcc failed on {model_c}:\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        ));
+        return Err(format!("gcc failed on {model_c}:\n{}", String::from_utf8_lossy(&out.stderr)));
     }
     Ok(())
 }
@@ -80,11 +63,9 @@ pub fn compile(model_c: &str, out_so: &Path) -> Result<(), String> {
 pub fn pack(out: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), String> {
     let file = std::fs::File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut zip = zip::ZipWriter::new(file);
-    let opts = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Deflated);
+    let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
     for (name, bytes) in entries {
-        zip.start_file(name.as_str(), opts)
-            .map_err(|e| e.to_string())?;
+        zip.start_file(name.as_str(), opts).map_err(|e| e.to_string())?;
         zip.write_all(bytes).map_err(|e| e.to_string())?;
     }
     zip.finish().map_err(|e| e.to_string())?;
@@ -109,13 +90,7 @@ pub fn build_fmu_with(
     let fmu = dir.join(format!("{id}.fmu"));
     pack(
         &fmu,
-        &[
-            (
-                "modelDescription.xml".into(),
-                edit_xml(xml_text).into_bytes(),
-            ),
-            (format!("binaries/linux64/{id}.so"), bin),
-        ],
+        &[("modelDescription.xml".into(), edit_xml(xml_text).into_bytes()), (format!("binaries/linux64/{id}.so"), bin)],
     )?;
     Ok(fmu)
 }
@@ -142,10 +117,7 @@ pub fn compile_host(out: &Path) -> Result<(), String> {
         .output()
         .map_err(|e| format!("cannot run gcc: {e}"))?;
     if !o.status.success() {
-        return Err(format!(
-            "gcc failed on host.c:\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        ));
+        return Err(format!("gcc failed on host.c:\n{}", String::from_utf8_lossy(&o.stderr)));
     }
     Ok(())
 }

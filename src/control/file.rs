@@ -57,7 +57,8 @@ impl ControllerFile {
     /// A fresh controller from the document (validates it first).
     pub fn controller(&self) -> Result<Controller, ControlError> {
         self.check_header()?;
-        let ctrl = Controller::new(&self.model, &self.spec, self.ts).map_err(|e| ControlError::Invalid(e.to_string()))?;
+        let ctrl =
+            Controller::new(&self.model, &self.spec, self.ts).map_err(|e| ControlError::Invalid(e.to_string()))?;
         check_same_design(&self.design, ctrl.design())?;
         Ok(ctrl)
     }
@@ -101,7 +102,8 @@ impl ControllerFile {
 
     pub fn load(path: &Path) -> Result<Self, ControlError> {
         let text = std::fs::read_to_string(path).map_err(|e| ControlError::Io(format!("{}: {e}", path.display())))?;
-        Self::from_json(&text).map_err(|e| ControlError::InFile { file: path.display().to_string(), inner: Box::new(e) })
+        Self::from_json(&text)
+            .map_err(|e| ControlError::InFile { file: path.display().to_string(), inner: Box::new(e) })
     }
 
     pub fn save(&self, path: &Path) -> Result<(), ControlError> {

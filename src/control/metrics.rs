@@ -63,16 +63,25 @@ pub fn step_metrics(time: &[f64], y: &[f64], r_final: f64, t_step: f64) -> Resul
 
     // Peak in the direction of the step (for delta = 0: the largest excursion upwards).
     let dir = if delta < 0.0 { -1.0 } else { 1.0 };
-    let (ipk, _) = ys
-        .iter()
-        .enumerate()
-        .fold((0, f64::NEG_INFINITY), |(bi, bv), (i, &v)| if dir * v > bv { (i, dir * v) } else { (bi, bv) });
+    let (ipk, _) =
+        ys.iter()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |(bi, bv), (i, &v)| if dir * v > bv { (i, dir * v) } else { (bi, bv) });
     let peak = ys[ipk];
     let peak_s = ts[ipk] - t_step;
 
     if delta == 0.0 {
         let nan = f64::NAN;
-        return Ok(StepMetrics { rise_s: nan, settling_s: nan, sse_mm, overshoot_pct: 0.0, peak, peak_s, y_initial: y0, y_final: yf });
+        return Ok(StepMetrics {
+            rise_s: nan,
+            settling_s: nan,
+            sse_mm,
+            overshoot_pct: 0.0,
+            peak,
+            peak_s,
+            y_initial: y0,
+            y_final: yf,
+        });
     }
     let s: Vec<f64> = ys.iter().map(|v| (v - y0) / delta).collect();
     let overshoot_pct = ((peak - y0) / delta - 1.0).max(0.0) * 100.0;

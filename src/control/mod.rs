@@ -48,10 +48,10 @@
 //! [`DEFAULT_ZETA`], [`DEFAULT_WN`], [`DEFAULT_LC`], [`DEFAULT_E_SE`] for the reasons.
 
 mod closed_loop;
-mod file;
 pub mod compensator;
 mod controller;
 pub mod diophantine;
+mod file;
 mod metrics;
 pub mod poly;
 mod rst;

@@ -52,10 +52,9 @@ impl Value {
                 Ok(_) => Err(format!("'{t}' is not a finite number")),
                 Err(_) => Err(format!("'{t}' is not a number")),
             },
-            VarType::Integer | VarType::Enumeration => t
-                .parse::<i32>()
-                .map(Value::Integer)
-                .map_err(|_| format!("'{t}' is not an integer")),
+            VarType::Integer | VarType::Enumeration => {
+                t.parse::<i32>().map(Value::Integer).map_err(|_| format!("'{t}' is not an integer"))
+            }
             VarType::Boolean => match t {
                 "true" | "1" => Ok(Value::Boolean(true)),
                 "false" | "0" => Ok(Value::Boolean(false)),
@@ -121,10 +120,7 @@ pub struct ModelInfo {
 }
 
 fn bad(path: &Path, reason: impl Into<String>) -> CosimError {
-    CosimError::BadModelDescription {
-        path: path.to_owned(),
-        reason: reason.into(),
-    }
+    CosimError::BadModelDescription { path: path.to_owned(), reason: reason.into() }
 }
 
 fn parse_opt_f64(path: &Path, what: &str, s: &Option<String>) -> Result<Option<f64>, CosimError> {
@@ -132,10 +128,7 @@ fn parse_opt_f64(path: &Path, what: &str, s: &Option<String>) -> Result<Option<f
         None => Ok(None),
         Some(text) => match text.trim().parse::<f64>() {
             Ok(v) if v.is_finite() => Ok(Some(v)),
-            _ => Err(bad(
-                path,
-                format!("{what}=\"{text}\" is not a finite number"),
-            )),
+            _ => Err(bad(path, format!("{what}=\"{text}\" is not a finite number"))),
         },
     }
 }
@@ -143,22 +136,15 @@ fn parse_opt_f64(path: &Path, what: &str, s: &Option<String>) -> Result<Option<f
 impl ModelInfo {
     /// Parses `modelDescription.xml` (`path` is used in error messages and to read the file).
     pub fn from_file(path: &Path) -> Result<ModelInfo, CosimError> {
-        let text = std::fs::read_to_string(path).map_err(|e| CosimError::Io {
-            path: path.to_owned(),
-            cause: e,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|e| CosimError::Io { path: path.to_owned(), cause: e })?;
         Self::from_xml(&text, path)
     }
 
     /// Parses the text of a `modelDescription.xml`; `origin` names it in errors.
     pub fn from_xml(text: &str, origin: &Path) -> Result<ModelInfo, CosimError> {
-        let desc =
-            md::ModelDescription::from_string(text).map_err(|e| bad(origin, e.to_string()))?;
+        let desc = md::ModelDescription::from_string(text).map_err(|e| bad(origin, e.to_string()))?;
         let Some(cs) = &desc.coSimulation else {
-            return Err(CosimError::NotCoSimulation {
-                path: origin.to_owned(),
-                model: desc.modelName,
-            });
+            return Err(CosimError::NotCoSimulation { path: origin.to_owned(), model: desc.modelName });
         };
         if cs.modelIdentifier.trim().is_empty() {
             return Err(bad(origin, "empty modelIdentifier"));
@@ -175,15 +161,12 @@ impl ModelInfo {
             };
             let start = match start {
                 None => None,
-                Some(s) => Some(Value::parse(ty, s).map_err(|e| {
-                    bad(origin, format!("variable '{}': start value {e}", sv.name))
-                })?),
+                Some(s) => Some(
+                    Value::parse(ty, s).map_err(|e| bad(origin, format!("variable '{}': start value {e}", sv.name)))?,
+                ),
             };
             if by_name.insert(sv.name.clone(), i).is_some() {
-                return Err(bad(
-                    origin,
-                    format!("variable name '{}' is used twice", sv.name),
-                ));
+                return Err(bad(origin, format!("variable name '{}' is used twice", sv.name)));
             }
             variables.push(Variable {
                 name: sv.name.clone(),
@@ -200,7 +183,10 @@ impl ModelInfo {
         let index = |one_based: u32| -> Result<usize, CosimError> {
             match (one_based as usize).checked_sub(1) {
                 Some(i) if i < n => Ok(i),
-                _ => Err(bad(origin, format!("ModelStructure refers to variable index {one_based}, but there are {n} variables"))),
+                _ => Err(bad(
+                    origin,
+                    format!("ModelStructure refers to variable index {one_based}, but there are {n} variables"),
+                )),
             }
         };
         let mut output_dependencies = Vec::with_capacity(desc.outputs.len());
@@ -258,37 +244,26 @@ impl ModelInfo {
 
     /// Like [`variable`](Self::variable), with an error that lists what the FMU does have.
     pub fn find(&self, name: &str) -> Result<&Variable, CosimError> {
-        self.variable(name)
-            .ok_or_else(|| CosimError::UnknownVariable {
-                fmu: self.model_identifier.clone(),
-                name: name.to_owned(),
-                hint: self.names_hint(),
-            })
+        self.variable(name).ok_or_else(|| CosimError::UnknownVariable {
+            fmu: self.model_identifier.clone(),
+            name: name.to_owned(),
+            hint: self.names_hint(),
+        })
     }
 
     /// "inputs: r, y; outputs: u; parameters: Kp, …" (for error messages).
     pub fn names_hint(&self) -> String {
         let group = |c: Causality| -> Vec<&str> {
-            self.variables
-                .iter()
-                .filter(|v| v.causality == c)
-                .map(|v| v.name.as_str())
-                .collect()
+            self.variables.iter().filter(|v| v.causality == c).map(|v| v.name.as_str()).collect()
         };
         let mut parts = Vec::new();
-        for (label, c) in [
-            ("inputs", Causality::Input),
-            ("outputs", Causality::Output),
-            ("parameters", Causality::Parameter),
-        ] {
+        for (label, c) in
+            [("inputs", Causality::Input), ("outputs", Causality::Output), ("parameters", Causality::Parameter)]
+        {
             let names = group(c);
             if !names.is_empty() {
                 let shown: Vec<&str> = names.iter().take(12).copied().collect();
-                let more = if names.len() > shown.len() {
-                    ", …"
-                } else {
-                    ""
-                };
+                let more = if names.len() > shown.len() { ", …" } else { "" };
                 parts.push(format!("{label}: {}{more}", shown.join(", ")));
             }
         }

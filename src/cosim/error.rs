@@ -57,13 +57,7 @@ pub struct LogMessage {
 
 impl fmt::Display for LogMessage {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "[{}] [{}] {}",
-            self.status,
-            self.category,
-            self.message.trim_end()
-        )
+        write!(f, "[{}] [{}] {}", self.status, self.category, self.message.trim_end())
     }
 }
 
@@ -72,10 +66,7 @@ fn log_suffix(log: &[LogMessage]) -> String {
     if log.is_empty() {
         return " (the FMU logged nothing)".to_owned();
     }
-    let lines: Vec<String> = log
-        .iter()
-        .map(|m| m.message.trim_end().to_owned())
-        .collect();
+    let lines: Vec<String> = log.iter().map(|m| m.message.trim_end().to_owned()).collect();
     format!("; FMU log: {}", lines.join(" | "))
 }
 
@@ -84,22 +75,13 @@ fn log_suffix(log: &[LogMessage]) -> String {
 /// (`anyhow`'s `{:#}`) do not repeat it.
 pub enum CosimError {
     #[error("{path}: cannot read FMU: {cause}")]
-    Io {
-        path: PathBuf,
-        cause: std::io::Error,
-    },
+    Io { path: PathBuf, cause: std::io::Error },
 
     #[error("{path}: not an FMU (not a zip archive): {cause}")]
-    NotZip {
-        path: PathBuf,
-        cause: zip::result::ZipError,
-    },
+    NotZip { path: PathBuf, cause: zip::result::ZipError },
 
     #[error("{path}: cannot unpack FMU: {cause}")]
-    Unpack {
-        path: PathBuf,
-        cause: zip::result::ZipError,
-    },
+    Unpack { path: PathBuf, cause: zip::result::ZipError },
 
     #[error("{path}: not an FMU: no modelDescription.xml at the root of the archive")]
     NoModelDescription { path: PathBuf },
@@ -111,66 +93,31 @@ pub enum CosimError {
     NotCoSimulation { path: PathBuf, model: String },
 
     #[error("FMU {fmu}: no binary for this platform: {path} is missing (found: {found})")]
-    MissingBinary {
-        fmu: String,
-        path: PathBuf,
-        found: String,
-    },
+    MissingBinary { fmu: String, path: PathBuf, found: String },
 
     #[error("FMU {fmu}: cannot load {path}: {cause}")]
-    Load {
-        fmu: String,
-        path: PathBuf,
-        cause: libloading::Error,
-    },
+    Load { fmu: String, path: PathBuf, cause: libloading::Error },
 
     #[error("FMU {fmu}: the binary does not export {symbol}")]
     MissingSymbol { fmu: String, symbol: &'static str },
 
     #[error("FMU {fmu}: fmi2Instantiate of instance '{instance}' failed{}", log_suffix(.log))]
-    Instantiate {
-        fmu: String,
-        instance: String,
-        log: Vec<LogMessage>,
-    },
+    Instantiate { fmu: String, instance: String, log: Vec<LogMessage> },
 
     #[error("FMU {fmu}, instance '{instance}': {call} returned {status}{}", log_suffix(.log))]
-    Call {
-        fmu: String,
-        instance: String,
-        call: &'static str,
-        status: Status,
-        log: Vec<LogMessage>,
-    },
+    Call { fmu: String, instance: String, call: &'static str, status: Status, log: Vec<LogMessage> },
 
     #[error("FMU {fmu}, instance '{instance}': {call}: {reason}")]
-    Usage {
-        fmu: String,
-        instance: String,
-        call: &'static str,
-        reason: String,
-    },
+    Usage { fmu: String, instance: String, call: &'static str, reason: String },
 
     #[error("FMU {fmu}: no variable named '{name}' ({hint})")]
-    UnknownVariable {
-        fmu: String,
-        name: String,
-        hint: String,
-    },
+    UnknownVariable { fmu: String, name: String, hint: String },
 
     #[error("{fmu}.{name}: {reason}")]
-    BadVariable {
-        fmu: String,
-        name: String,
-        reason: String,
-    },
+    BadVariable { fmu: String, name: String, reason: String },
 
     #[error("no FMU instance named '{name}' in '{spec}' (instances: {known})")]
-    UnknownInstance {
-        name: String,
-        spec: String,
-        known: String,
-    },
+    UnknownInstance { name: String, spec: String, known: String },
 
     #[error("bad connection '{spec}': {reason}")]
     BadConnection { spec: String, reason: String },
@@ -188,10 +135,7 @@ pub enum CosimError {
     Config(String),
 
     #[error("{path}: cannot write output: {cause}")]
-    Output {
-        path: PathBuf,
-        cause: std::io::Error,
-    },
+    Output { path: PathBuf, cause: std::io::Error },
 
     /// An error during a run, with the communication point where it happened.
     #[error("at t = {t} s: {cause}")]

@@ -16,8 +16,8 @@ use std::sync::{Arc, Mutex};
 
 use fmi_rs::fmi2::log::Logger;
 use fmi_rs::fmi2::types::{
-    fmi2Boolean, fmi2Byte, fmi2CallbackFunctions, fmi2Component, fmi2FMUstate, fmi2Integer,
-    fmi2Real, fmi2Status, fmi2String, fmi2ValueReference,
+    fmi2Boolean, fmi2Byte, fmi2CallbackFunctions, fmi2Component, fmi2FMUstate, fmi2Integer, fmi2Real, fmi2Status,
+    fmi2String, fmi2ValueReference,
 };
 use libloading::Library;
 
@@ -42,8 +42,7 @@ pub(crate) struct Api {
         fmi2Boolean,
     ) -> Comp,
     pub free_instance: unsafe extern "C" fn(Comp),
-    pub setup_experiment:
-        unsafe extern "C" fn(Comp, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real) -> i32,
+    pub setup_experiment: unsafe extern "C" fn(Comp, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real) -> i32,
     pub enter_initialization_mode: unsafe extern "C" fn(Comp) -> i32,
     pub exit_initialization_mode: unsafe extern "C" fn(Comp) -> i32,
     pub terminate: unsafe extern "C" fn(Comp) -> i32,
@@ -60,12 +59,9 @@ pub(crate) struct Api {
     pub get_fmu_state: Option<unsafe extern "C" fn(Comp, *mut fmi2FMUstate) -> i32>,
     pub set_fmu_state: Option<unsafe extern "C" fn(Comp, fmi2FMUstate) -> i32>,
     pub free_fmu_state: Option<unsafe extern "C" fn(Comp, *mut fmi2FMUstate) -> i32>,
-    pub serialized_fmu_state_size:
-        Option<unsafe extern "C" fn(Comp, fmi2FMUstate, *mut usize) -> i32>,
-    pub serialize_fmu_state:
-        Option<unsafe extern "C" fn(Comp, fmi2FMUstate, *mut fmi2Byte, usize) -> i32>,
-    pub deserialize_fmu_state:
-        Option<unsafe extern "C" fn(Comp, *const fmi2Byte, usize, *mut fmi2FMUstate) -> i32>,
+    pub serialized_fmu_state_size: Option<unsafe extern "C" fn(Comp, fmi2FMUstate, *mut usize) -> i32>,
+    pub serialize_fmu_state: Option<unsafe extern "C" fn(Comp, fmi2FMUstate, *mut fmi2Byte, usize) -> i32>,
+    pub deserialize_fmu_state: Option<unsafe extern "C" fn(Comp, *const fmi2Byte, usize, *mut fmi2FMUstate) -> i32>,
 }
 
 /// Loads `path` with RTLD_NOW (unresolved symbols fail here, not in the middle of a run) and
@@ -73,12 +69,10 @@ pub(crate) struct Api {
 pub(crate) fn load_library(fmu: &str, path: &Path) -> Result<Library, CosimError> {
     use libloading::os::unix::{Library as UnixLibrary, RTLD_LOCAL, RTLD_NOW};
     // SAFETY: loading runs the library's initialisers; an FMU binary is trusted code by nature.
-    let lib = unsafe { UnixLibrary::open(Some(path), RTLD_NOW | RTLD_LOCAL) }.map_err(|e| {
-        CosimError::Load {
-            fmu: fmu.to_owned(),
-            path: path.to_owned(),
-            cause: e,
-        }
+    let lib = unsafe { UnixLibrary::open(Some(path), RTLD_NOW | RTLD_LOCAL) }.map_err(|e| CosimError::Load {
+        fmu: fmu.to_owned(),
+        path: path.to_owned(),
+        cause: e,
     })?;
     Ok(Library::from(lib))
 }
@@ -91,10 +85,7 @@ impl Api {
         fn req<T: Copy>(lib: &Library, fmu: &str, name: &'static str) -> Result<T, CosimError> {
             unsafe { lib.get::<T>(name.as_bytes()) }
                 .map(|s| *s)
-                .map_err(|_| CosimError::MissingSymbol {
-                    fmu: fmu.to_owned(),
-                    symbol: name,
-                })
+                .map_err(|_| CosimError::MissingSymbol { fmu: fmu.to_owned(), symbol: name })
         }
         fn opt<T: Copy>(lib: &Library, name: &'static str) -> Option<T> {
             unsafe { lib.get::<T>(name.as_bytes()) }.ok().map(|s| *s)
@@ -150,10 +141,7 @@ pub(crate) struct MessageLog {
 
 impl MessageLog {
     pub(crate) fn new(echo: bool) -> Self {
-        MessageLog {
-            messages: Mutex::new(VecDeque::with_capacity(8)),
-            echo,
-        }
+        MessageLog { messages: Mutex::new(VecDeque::with_capacity(8)), echo }
     }
 
     /// Removes and returns everything logged so far.
@@ -220,10 +208,7 @@ impl Callbacks {
         // SAFETY: `functions` is a valid, exclusively owned struct; the proxy only swaps the
         // logger field for its variadic trampoline.
         unsafe { add_logger_proxy(&mut *functions) };
-        Callbacks {
-            functions,
-            _env: env,
-        }
+        Callbacks { functions, _env: env }
     }
 }
 

@@ -25,21 +25,14 @@ impl TempDir {
     fn new(stem: &str) -> std::io::Result<TempDir> {
         static COUNTER: AtomicU64 = AtomicU64::new(0);
         let base = std::env::temp_dir();
-        let clean: String = stem
-            .chars()
-            .filter(|c| c.is_ascii_alphanumeric() || *c == '_')
-            .take(40)
-            .collect();
+        let clean: String = stem.chars().filter(|c| c.is_ascii_alphanumeric() || *c == '_').take(40).collect();
         loop {
             let n = COUNTER.fetch_add(1, Ordering::Relaxed);
             let nanos = std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map(|d| d.subsec_nanos())
                 .unwrap_or(0);
-            let dir = base.join(format!(
-                "epa-fmu-{clean}-{}-{n}-{nanos:x}",
-                std::process::id()
-            ));
+            let dir = base.join(format!("epa-fmu-{clean}-{}-{n}-{nanos:x}", std::process::id()));
             match std::fs::create_dir(&dir) {
                 Ok(()) => return Ok(TempDir(dir)),
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
@@ -86,10 +79,7 @@ impl Fmu {
     /// `binaries/linux64/<modelIdentifier>.so` and resolves the FMI 2.0 CS functions.
     pub fn load(path: impl AsRef<Path>) -> Result<Fmu, CosimError> {
         let path = path.as_ref();
-        let io = |e| CosimError::Io {
-            path: path.to_owned(),
-            cause: e,
-        };
+        let io = |e| CosimError::Io { path: path.to_owned(), cause: e };
         let file = File::open(path).map_err(io)?;
         if file.metadata().map_err(io)?.is_dir() {
             return Err(CosimError::Io {
@@ -97,21 +87,14 @@ impl Fmu {
                 cause: std::io::Error::other("is a directory, expected a .fmu file"),
             });
         }
-        let mut archive = zip::ZipArchive::new(file).map_err(|e| CosimError::NotZip {
-            path: path.to_owned(),
-            cause: e,
-        })?;
+        let mut archive =
+            zip::ZipArchive::new(file).map_err(|e| CosimError::NotZip { path: path.to_owned(), cause: e })?;
         if archive.index_for_name("modelDescription.xml").is_none() {
-            return Err(CosimError::NoModelDescription {
-                path: path.to_owned(),
-            });
+            return Err(CosimError::NoModelDescription { path: path.to_owned() });
         }
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("fmu");
         let dir = TempDir::new(stem).map_err(io)?;
-        archive.extract(&dir.0).map_err(|e| CosimError::Unpack {
-            path: path.to_owned(),
-            cause: e,
-        })?;
+        archive.extract(&dir.0).map_err(|e| CosimError::Unpack { path: path.to_owned(), cause: e })?;
         let md_path = dir.0.join("modelDescription.xml");
         let text = std::fs::read_to_string(&md_path).map_err(io)?;
         let origin = path.join("modelDescription.xml");
@@ -131,14 +114,7 @@ impl Fmu {
         let api = Api::resolve(&id, &library)?;
         let resource_uri = file_uri(&dir.0.join("resources"));
         Ok(Fmu {
-            shared: Arc::new(FmuShared {
-                info,
-                api,
-                resource_uri,
-                source: path.to_owned(),
-                _library: library,
-                dir,
-            }),
+            shared: Arc::new(FmuShared { info, api, resource_uri, source: path.to_owned(), _library: library, dir }),
         })
     }
 
@@ -173,25 +149,15 @@ impl Fmu {
         if p.is_null() {
             return String::new();
         }
-        unsafe { std::ffi::CStr::from_ptr(p) }
-            .to_string_lossy()
-            .into_owned()
+        unsafe { std::ffi::CStr::from_ptr(p) }.to_string_lossy().into_owned()
     }
 
     /// Instantiates with default options (no debug logging).
     pub fn instantiate(&self, instance_name: &str) -> Result<Instance, CosimError> {
-        Instance::new(
-            self.shared.clone(),
-            instance_name,
-            &InstanceOptions::default(),
-        )
+        Instance::new(self.shared.clone(), instance_name, &InstanceOptions::default())
     }
 
-    pub fn instantiate_with(
-        &self,
-        instance_name: &str,
-        options: &InstanceOptions,
-    ) -> Result<Instance, CosimError> {
+    pub fn instantiate_with(&self, instance_name: &str, options: &InstanceOptions) -> Result<Instance, CosimError> {
         Instance::new(self.shared.clone(), instance_name, options)
     }
 }
@@ -224,9 +190,7 @@ fn file_uri(path: &Path) -> String {
     let mut out = String::from("file://");
     for b in path.to_string_lossy().bytes() {
         match b {
-            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'.' | b'_' | b'~' | b'/' => {
-                out.push(b as char)
-            }
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'.' | b'_' | b'~' | b'/' => out.push(b as char),
             _ => out.push_str(&format!("%{b:02X}")),
         }
     }
@@ -242,10 +206,7 @@ mod tests {
 
     #[test]
     fn file_uri_escapes_and_ends_with_slash() {
-        assert_eq!(
-            file_uri(Path::new("/tmp/a b/resources")),
-            "file:///tmp/a%20b/resources/"
-        );
+        assert_eq!(file_uri(Path::new("/tmp/a b/resources")), "file:///tmp/a%20b/resources/");
         assert_eq!(file_uri(Path::new("/x/ü")), "file:///x/%C3%BC/");
     }
 

@@ -73,11 +73,7 @@ fn cstring(what: &str, s: &str) -> Result<CString, String> {
 }
 
 impl Instance {
-    pub(crate) fn new(
-        shared: Arc<FmuShared>,
-        name: &str,
-        options: &InstanceOptions,
-    ) -> Result<Instance, CosimError> {
+    pub(crate) fn new(shared: Arc<FmuShared>, name: &str, options: &InstanceOptions) -> Result<Instance, CosimError> {
         let fmu = shared.info.model_identifier.clone();
         let usage = |reason: String| CosimError::Usage {
             fmu: fmu.clone(),
@@ -107,11 +103,7 @@ impl Instance {
             )
         };
         if comp.is_null() {
-            return Err(CosimError::Instantiate {
-                fmu,
-                instance: name.to_owned(),
-                log: log.take(),
-            });
+            return Err(CosimError::Instantiate { fmu, instance: name.to_owned(), log: log.take() });
         }
         Ok(Instance {
             comp,
@@ -187,12 +179,7 @@ impl Instance {
 
     #[cold]
     fn usage(&self, call: &'static str, reason: impl Into<String>) -> CosimError {
-        CosimError::Usage {
-            fmu: self.fmu_name().to_owned(),
-            instance: self.name.clone(),
-            call,
-            reason: reason.into(),
-        }
+        CosimError::Usage { fmu: self.fmu_name().to_owned(), instance: self.name.clone(), call, reason: reason.into() }
     }
 
     #[inline(always)]
@@ -276,8 +263,7 @@ impl Instance {
     #[inline]
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), CosimError> {
         self.check_len("fmi2GetReal", vrs.len(), values.len())?;
-        let s =
-            unsafe { (self.api.get_real)(self.comp, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
+        let s = unsafe { (self.api.get_real)(self.comp, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
         self.check("fmi2GetReal", s)
     }
 
@@ -291,17 +277,14 @@ impl Instance {
     #[inline]
     pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), CosimError> {
         self.check_len("fmi2GetInteger", vrs.len(), values.len())?;
-        let s = unsafe {
-            (self.api.get_integer)(self.comp, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
-        };
+        let s = unsafe { (self.api.get_integer)(self.comp, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
         self.check("fmi2GetInteger", s)
     }
 
     #[inline]
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), CosimError> {
         self.check_len("fmi2SetInteger", vrs.len(), values.len())?;
-        let s =
-            unsafe { (self.api.set_integer)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        let s = unsafe { (self.api.set_integer)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
         self.check("fmi2SetInteger", s)
     }
 
@@ -309,8 +292,7 @@ impl Instance {
     pub fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), CosimError> {
         self.check_len("fmi2GetBoolean", vrs.len(), values.len())?;
         let mut raw = vec![0i32; vrs.len()];
-        let s =
-            unsafe { (self.api.get_boolean)(self.comp, vrs.as_ptr(), vrs.len(), raw.as_mut_ptr()) };
+        let s = unsafe { (self.api.get_boolean)(self.comp, vrs.as_ptr(), vrs.len(), raw.as_mut_ptr()) };
         self.check("fmi2GetBoolean", s)?;
         for (v, r) in values.iter_mut().zip(raw) {
             *v = r != 0;
@@ -330,19 +312,13 @@ impl Instance {
         let s = unsafe { (self.api.get_string)(self.comp, &vr, 1, &mut p) };
         self.check("fmi2GetString", s)?;
         if p.is_null() {
-            return Err(self.usage(
-                "fmi2GetString",
-                format!("returned a NULL string for vr {vr}"),
-            ));
+            return Err(self.usage("fmi2GetString", format!("returned a NULL string for vr {vr}")));
         }
-        Ok(unsafe { std::ffi::CStr::from_ptr(p) }
-            .to_string_lossy()
-            .into_owned())
+        Ok(unsafe { std::ffi::CStr::from_ptr(p) }.to_string_lossy().into_owned())
     }
 
     pub fn set_string(&mut self, vr: u32, value: &str) -> Result<(), CosimError> {
-        let c = CString::new(value)
-            .map_err(|_| self.usage("fmi2SetString", "the value contains a NUL byte"))?;
+        let c = CString::new(value).map_err(|_| self.usage("fmi2SetString", "the value contains a NUL byte"))?;
         let p = c.as_ptr();
         let s = unsafe { (self.api.set_string)(self.comp, &vr, 1, &p) };
         self.check("fmi2SetString", s)
@@ -363,9 +339,7 @@ impl Instance {
         };
         match (v.ty, value) {
             (VarType::Real, Value::Real(x)) => self.set_real(&[v.vr], &[*x]),
-            (VarType::Integer | VarType::Enumeration, Value::Integer(x)) => {
-                self.set_integer(&[v.vr], &[*x])
-            }
+            (VarType::Integer | VarType::Enumeration, Value::Integer(x)) => self.set_integer(&[v.vr], &[*x]),
             (VarType::Boolean, Value::Boolean(x)) => self.set_boolean(&[v.vr], &[*x]),
             (VarType::String, Value::String(x)) => self.set_string(v.vr, x),
             (_, Value::Real(_)) => Err(mismatch("Real")),
@@ -428,10 +402,7 @@ impl Instance {
     /// `fmi2GetFMUstate` into a new saved state.
     pub fn get_state(&mut self) -> Result<StateId, CosimError> {
         let Some(f) = self.api.get_fmu_state else {
-            return Err(self.usage(
-                "fmi2GetFMUstate",
-                "the FMU does not export it (canGetAndSetFMUstate)",
-            ));
+            return Err(self.usage("fmi2GetFMUstate", "the FMU does not export it (canGetAndSetFMUstate)"));
         };
         let mut st: fmi2FMUstate = ptr::null_mut();
         let s = unsafe { f(self.comp, &mut st) };
@@ -443,10 +414,7 @@ impl Instance {
     /// `fmi2GetFMUstate` into an existing saved state (overwrites it).
     pub fn update_state(&mut self, id: StateId) -> Result<(), CosimError> {
         let Some(f) = self.api.get_fmu_state else {
-            return Err(self.usage(
-                "fmi2GetFMUstate",
-                "the FMU does not export it (canGetAndSetFMUstate)",
-            ));
+            return Err(self.usage("fmi2GetFMUstate", "the FMU does not export it (canGetAndSetFMUstate)"));
         };
         let mut st = self.state_ptr(id, "fmi2GetFMUstate")?;
         let s = unsafe { f(self.comp, &mut st) };
@@ -457,10 +425,7 @@ impl Instance {
     /// `fmi2SetFMUstate` from a saved state.
     pub fn set_state(&mut self, id: StateId) -> Result<(), CosimError> {
         let Some(f) = self.api.set_fmu_state else {
-            return Err(self.usage(
-                "fmi2SetFMUstate",
-                "the FMU does not export it (canGetAndSetFMUstate)",
-            ));
+            return Err(self.usage("fmi2SetFMUstate", "the FMU does not export it (canGetAndSetFMUstate)"));
         };
         let st = self.state_ptr(id, "fmi2SetFMUstate")?;
         let s = unsafe { f(self.comp, st) };
@@ -469,14 +434,8 @@ impl Instance {
 
     /// Serializes a saved state to bytes (`fmi2SerializedFMUstateSize` + `fmi2SerializeFMUstate`).
     pub fn serialize_state(&mut self, id: StateId) -> Result<Vec<u8>, CosimError> {
-        let (Some(size_f), Some(ser_f)) = (
-            self.api.serialized_fmu_state_size,
-            self.api.serialize_fmu_state,
-        ) else {
-            return Err(self.usage(
-                "fmi2SerializeFMUstate",
-                "the FMU does not export it (canSerializeFMUstate)",
-            ));
+        let (Some(size_f), Some(ser_f)) = (self.api.serialized_fmu_state_size, self.api.serialize_fmu_state) else {
+            return Err(self.usage("fmi2SerializeFMUstate", "the FMU does not export it (canSerializeFMUstate)"));
         };
         let st = self.state_ptr(id, "fmi2SerializeFMUstate")?;
         let mut n = 0usize;
@@ -491,10 +450,7 @@ impl Instance {
     /// Restores serialized bytes into a new saved state.
     pub fn deserialize_state(&mut self, bytes: &[u8]) -> Result<StateId, CosimError> {
         let Some(f) = self.api.deserialize_fmu_state else {
-            return Err(self.usage(
-                "fmi2DeSerializeFMUstate",
-                "the FMU does not export it (canSerializeFMUstate)",
-            ));
+            return Err(self.usage("fmi2DeSerializeFMUstate", "the FMU does not export it (canSerializeFMUstate)"));
         };
         let mut st: fmi2FMUstate = ptr::null_mut();
         let s = unsafe { f(self.comp, bytes.as_ptr(), bytes.len(), &mut st) };

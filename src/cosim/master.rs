@@ -109,10 +109,7 @@ unsafe impl Send for Master {}
 impl std::fmt::Debug for Master {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Master")
-            .field(
-                "instances",
-                &self.instances.iter().map(|i| i.name()).collect::<Vec<_>>(),
-            )
+            .field("instances", &self.instances.iter().map(|i| i.name()).collect::<Vec<_>>())
             .field("t0", &self.t0)
             .field("h", &self.h)
             .field("n_steps", &self.n_steps)
@@ -141,27 +138,19 @@ impl Master {
                 )));
             }
         }
-        let known = instances
-            .iter()
-            .map(|i| i.name().to_owned())
-            .collect::<Vec<_>>()
-            .join(", ");
+        let known = instances.iter().map(|i| i.name().to_owned()).collect::<Vec<_>>().join(", ");
         let resolve = |p: &VarPath, spec: &str| -> Result<(usize, usize), CosimError> {
-            let &i = by_name
-                .get(&p.instance)
-                .ok_or_else(|| CosimError::UnknownInstance {
-                    name: p.instance.clone(),
-                    spec: spec.to_owned(),
-                    known: known.clone(),
-                })?;
+            let &i = by_name.get(&p.instance).ok_or_else(|| CosimError::UnknownInstance {
+                name: p.instance.clone(),
+                spec: spec.to_owned(),
+                known: known.clone(),
+            })?;
             let info = instances[i].info();
-            let v = info
-                .index_of(&p.variable)
-                .ok_or_else(|| CosimError::UnknownVariable {
-                    fmu: format!("{} (instance {})", info.model_identifier, p.instance),
-                    name: p.variable.clone(),
-                    hint: info.names_hint(),
-                })?;
+            let v = info.index_of(&p.variable).ok_or_else(|| CosimError::UnknownVariable {
+                fmu: format!("{} (instance {})", info.model_identifier, p.instance),
+                name: p.variable.clone(),
+                hint: info.names_hint(),
+            })?;
             Ok((i, v))
         };
 
@@ -171,63 +160,42 @@ impl Master {
 
         // Who feeds each input.
         let mut sources: HashMap<(usize, usize), Source> = HashMap::new();
-        let real_var = |i: usize,
-                        v: usize,
-                        want: &[Causality],
-                        role: &str,
-                        spec: &str,
-                        bad: fn(String, String) -> CosimError| {
-            let var = &instances[i].info().variables[v];
-            if var.ty != VarType::Real {
-                return Err(bad(
-                    spec.to_owned(),
-                    format!(
-                        "{}.{} is {}; only Real variables can be {role}",
-                        instances[i].name(),
-                        var.name,
-                        var.ty.name()
-                    ),
-                ));
-            }
-            if !want.contains(&var.causality) {
-                return Err(bad(
-                    spec.to_owned(),
-                    format!(
-                        "{}.{} has causality {:?}; it cannot be {role}",
-                        instances[i].name(),
-                        var.name,
-                        var.causality
-                    ),
-                ));
-            }
-            Ok(())
-        };
+        let real_var =
+            |i: usize, v: usize, want: &[Causality], role: &str, spec: &str, bad: fn(String, String) -> CosimError| {
+                let var = &instances[i].info().variables[v];
+                if var.ty != VarType::Real {
+                    return Err(bad(
+                        spec.to_owned(),
+                        format!(
+                            "{}.{} is {}; only Real variables can be {role}",
+                            instances[i].name(),
+                            var.name,
+                            var.ty.name()
+                        ),
+                    ));
+                }
+                if !want.contains(&var.causality) {
+                    return Err(bad(
+                        spec.to_owned(),
+                        format!(
+                            "{}.{} has causality {:?}; it cannot be {role}",
+                            instances[i].name(),
+                            var.name,
+                            var.causality
+                        ),
+                    ));
+                }
+                Ok(())
+            };
         let bad_conn = |spec: String, reason: String| CosimError::BadConnection { spec, reason };
         let bad_input = |spec: String, reason: String| CosimError::BadInput { spec, reason };
         for c in &config.connections {
             let spec = format!("{} -> {}", c.from, c.to);
             let (fi, fv) = resolve(&c.from, &spec)?;
             let (ti, tv) = resolve(&c.to, &spec)?;
-            real_var(
-                fi,
-                fv,
-                &[Causality::Output],
-                "a connection source",
-                &spec,
-                bad_conn,
-            )?;
-            real_var(
-                ti,
-                tv,
-                &[Causality::Input],
-                "a connection target",
-                &spec,
-                bad_conn,
-            )?;
-            if sources
-                .insert((ti, tv), Source::Output { inst: fi, var: fv })
-                .is_some()
-            {
+            real_var(fi, fv, &[Causality::Output], "a connection source", &spec, bad_conn)?;
+            real_var(ti, tv, &[Causality::Input], "a connection target", &spec, bad_conn)?;
+            if sources.insert((ti, tv), Source::Output { inst: fi, var: fv }).is_some() {
                 return Err(bad_conn(spec, format!("{} already has a source", c.to)));
             }
         }
@@ -236,26 +204,12 @@ impl Master {
         for (p, signal) in &config.inputs {
             let spec = p.to_string();
             let (ii, iv) = resolve(p, &spec)?;
-            real_var(
-                ii,
-                iv,
-                &[Causality::Input],
-                "an external input",
-                &spec,
-                bad_input,
-            )?;
+            real_var(ii, iv, &[Causality::Input], "an external input", &spec, bad_input)?;
             let e = externals.len();
             if sources.insert((ii, iv), Source::External(e)).is_some() {
-                return Err(bad_input(
-                    spec,
-                    "this input is already fed by a connection or another --input".into(),
-                ));
+                return Err(bad_input(spec, "this input is already fed by a connection or another --input".into()));
             }
-            externals.push(ExternalInput {
-                signal: signal.clone(),
-                next: 0,
-                slot: slots.len(),
-            });
+            externals.push(ExternalInput { signal: signal.clone(), next: 0, slot: slots.len() });
             slots.push(signal.value_at(t0));
         }
 
@@ -286,15 +240,10 @@ impl Master {
             .collect::<Result<Vec<usize>, _>>()?;
         for ((p, text), &i) in config.parameters.iter().zip(&param_targets) {
             let spec = format!("{p}={text}");
-            instances[i]
-                .set_from_str(&p.variable, text)
-                .map_err(|e| match e {
-                    CosimError::BadVariable { reason, .. } => CosimError::BadParameter {
-                        spec: spec.clone(),
-                        reason,
-                    },
-                    other => other,
-                })?;
+            instances[i].set_from_str(&p.variable, text).map_err(|e| match e {
+                CosimError::BadVariable { reason, .. } => CosimError::BadParameter { spec: spec.clone(), reason },
+                other => other,
+            })?;
         }
         for inst in instances.iter_mut() {
             inst.setup_experiment(None, t0, Some(t_end))?;
@@ -350,11 +299,7 @@ impl Master {
             position[i] = p;
         }
         let inputs_of = |i: usize| -> Vec<(usize, Source)> {
-            let mut v: Vec<(usize, Source)> = keys
-                .iter()
-                .filter(|k| k.0 == i)
-                .map(|k| (k.1, sources[k]))
-                .collect();
+            let mut v: Vec<(usize, Source)> = keys.iter().filter(|k| k.0 == i).map(|k| (k.1, sources[k])).collect();
             v.sort_by_key(|x| x.0);
             v
         };
@@ -367,10 +312,7 @@ impl Master {
                 arenas.buf.push(0.0);
             }
             let (comp, api) = instances[inst].raw();
-            let contiguous = pairs
-                .iter()
-                .enumerate()
-                .all(|(k, &(_, slot))| slot == pairs[0].1 + k);
+            let contiguous = pairs.iter().enumerate().all(|(k, &(_, slot))| slot == pairs[0].1 + k);
             Op {
                 kind,
                 inst,
@@ -391,9 +333,7 @@ impl Master {
                     for (v, src) in inputs_of(i) {
                         let slot = input_slot[&(i, v)];
                         match src {
-                            Source::Output { inst, .. } if position[inst] >= position[i] => {
-                                later.push((v, slot))
-                            }
+                            Source::Output { inst, .. } if position[inst] >= position[i] => later.push((v, slot)),
                             _ => now.push((v, slot)),
                         }
                     }
@@ -418,10 +358,8 @@ impl Master {
                     }
                 }
                 for &i in &order {
-                    let pairs: Vec<(usize, usize)> = inputs_of(i)
-                        .into_iter()
-                        .map(|(v, _)| (v, input_slot[&(i, v)]))
-                        .collect();
+                    let pairs: Vec<(usize, usize)> =
+                        inputs_of(i).into_iter().map(|(v, _)| (v, input_slot[&(i, v)])).collect();
                     if !pairs.is_empty() {
                         ops.push(make_op(OpKind::Set, i, &pairs));
                     }
@@ -480,10 +418,7 @@ impl Master {
 
     /// Instance names in evaluation order (the Gauss-Seidel feedthrough order).
     pub fn evaluation_order(&self) -> Vec<&str> {
-        self.order
-            .iter()
-            .map(|&i| self.instances[i].name())
-            .collect()
+        self.order.iter().map(|&i| self.instances[i].name()).collect()
     }
 
     pub fn instances(&self) -> &[Instance] {
@@ -534,30 +469,16 @@ impl Master {
         let a = &mut self.arenas;
         for op in &self.ops {
             let range = op.start..op.start + op.len;
-            let (vrs, slots, buf) = (
-                &a.vrs[range.clone()],
-                &a.slots[range.clone()],
-                &mut a.buf[range],
-            );
+            let (vrs, slots, buf) = (&a.vrs[range.clone()], &a.slots[range.clone()], &mut a.buf[range]);
             // SAFETY: vrs and buf have op.len elements, and so has slots[first..] for a direct op
             // (checked when the plan was made; `slots` never changes length); the component is
             // alive (see `step`).
             let s = match (op.kind, op.direct) {
                 (OpKind::Set, Some(first)) => unsafe {
-                    (op.set)(
-                        op.comp,
-                        vrs.as_ptr(),
-                        vrs.len(),
-                        self.slots.as_ptr().add(first),
-                    )
+                    (op.set)(op.comp, vrs.as_ptr(), vrs.len(), self.slots.as_ptr().add(first))
                 },
                 (OpKind::Get, Some(first)) => unsafe {
-                    (op.get)(
-                        op.comp,
-                        vrs.as_ptr(),
-                        vrs.len(),
-                        self.slots.as_mut_ptr().add(first),
-                    )
+                    (op.get)(op.comp, vrs.as_ptr(), vrs.len(), self.slots.as_mut_ptr().add(first))
                 },
                 (kind, None) => match kind {
                     OpKind::Set => {
@@ -567,8 +488,7 @@ impl Master {
                         unsafe { (op.set)(op.comp, vrs.as_ptr(), vrs.len(), buf.as_ptr()) }
                     }
                     OpKind::Get => {
-                        let s =
-                            unsafe { (op.get)(op.comp, vrs.as_ptr(), vrs.len(), buf.as_mut_ptr()) };
+                        let s = unsafe { (op.get)(op.comp, vrs.as_ptr(), vrs.len(), buf.as_mut_ptr()) };
                         for (&b, &s) in buf.iter().zip(slots) {
                             self.slots[s] = b;
                         }
@@ -577,11 +497,7 @@ impl Master {
                 },
             };
             if (s as u32) > 1 {
-                let call = if op.kind == OpKind::Set {
-                    "fmi2SetReal"
-                } else {
-                    "fmi2GetReal"
-                };
+                let call = if op.kind == OpKind::Set { "fmi2SetReal" } else { "fmi2GetReal" };
                 return Err(self.instances[op.inst].fail(call, s));
             }
         }
@@ -591,9 +507,7 @@ impl Master {
     /// Runs to the end, handing each row to `observe`, then terminates every instance.
     pub fn run(&mut self, mut observe: impl FnMut(&[f64])) -> Result<RunSummary, CosimError> {
         if self.finished {
-            return Err(config_err(
-                "this co-simulation has already been run; build a new Master",
-            ));
+            return Err(config_err("this co-simulation has already been run; build a new Master"));
         }
         while let Some(row) = self.step()? {
             observe(row);
@@ -603,10 +517,7 @@ impl Master {
 
     /// Runs to the end writing CSV (header `time,…`) to `out`.
     pub fn run_csv(&mut self, out: &mut dyn Write) -> Result<RunSummary, CosimError> {
-        let werr = |e: std::io::Error| CosimError::Output {
-            path: "<output>".into(),
-            cause: e,
-        };
+        let werr = |e: std::io::Error| CosimError::Output { path: "<output>".into(), cause: e };
         let header: Vec<String> = self.columns.iter().map(|c| csv_field(c)).collect();
         writeln!(out, "{}", header.join(",")).map_err(werr)?;
         let mut io_error: Option<std::io::Error> = None;
@@ -618,11 +529,7 @@ impl Master {
                 }
                 let mut r = Ok(());
                 for (j, v) in row.iter().enumerate() {
-                    r = if j == 0 {
-                        write!(out, "{v}")
-                    } else {
-                        write!(out, ",{v}")
-                    };
+                    r = if j == 0 { write!(out, "{v}") } else { write!(out, ",{v}") };
                     if r.is_err() {
                         break;
                     }
@@ -659,10 +566,7 @@ impl Master {
 }
 
 fn at(t: f64, e: CosimError) -> CosimError {
-    CosimError::AtTime {
-        t,
-        cause: Box::new(e),
-    }
+    CosimError::AtTime { t, cause: Box::new(e) }
 }
 
 fn csv_field(s: &str) -> String {
@@ -675,10 +579,7 @@ fn csv_field(s: &str) -> String {
 
 /// Start, step and number of steps from the config or the FMUs' DefaultExperiment.
 fn time_grid(instances: &[Instance], config: &MasterConfig) -> Result<(f64, f64, u64), CosimError> {
-    let des: Vec<_> = instances
-        .iter()
-        .map(|i| (i.name(), i.info().default_experiment))
-        .collect();
+    let des: Vec<_> = instances.iter().map(|i| (i.name(), i.info().default_experiment)).collect();
     let t0 = match config.start {
         Some(t) => t,
         None => des.iter().find_map(|(_, d)| d.start_time).unwrap_or(0.0),
@@ -686,12 +587,11 @@ fn time_grid(instances: &[Instance], config: &MasterConfig) -> Result<(f64, f64,
     let h = match config.step {
         Some(h) => h,
         None => {
-            let sizes: Vec<(&str, f64)> = des
-                .iter()
-                .filter_map(|(n, d)| d.step_size.map(|s| (*n, s)))
-                .collect();
+            let sizes: Vec<(&str, f64)> = des.iter().filter_map(|(n, d)| d.step_size.map(|s| (*n, s))).collect();
             let Some(&(_, h)) = sizes.first() else {
-                return Err(config_err("no communication step size: give --step (no FMU declares DefaultExperiment stepSize)"));
+                return Err(config_err(
+                    "no communication step size: give --step (no FMU declares DefaultExperiment stepSize)",
+                ));
             };
             if let Some((n, other)) = sizes.iter().find(|(_, s)| (s - h).abs() > 1e-12 * h.abs()) {
                 return Err(config_err(format!(
@@ -708,23 +608,17 @@ fn time_grid(instances: &[Instance], config: &MasterConfig) -> Result<(f64, f64,
             .iter()
             .filter_map(|(_, d)| d.stop_time)
             .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))))
-            .ok_or_else(|| {
-                config_err("no stop time: give --stop (no FMU declares DefaultExperiment stopTime)")
-            })?,
+            .ok_or_else(|| config_err("no stop time: give --stop (no FMU declares DefaultExperiment stopTime)"))?,
     };
     if !(t0.is_finite() && h.is_finite() && stop.is_finite()) {
-        return Err(config_err(format!(
-            "start {t0}, step {h} and stop {stop} must be finite"
-        )));
+        return Err(config_err(format!("start {t0}, step {h} and stop {stop} must be finite")));
     }
     if h <= 0.0 {
         return Err(config_err(format!("the step size must be > 0 s, got {h}")));
     }
     let span = (stop - t0) / h;
     if span < 1.0 - 1e-9 {
-        return Err(config_err(format!(
-            "stop {stop} s must be at least one step ({h} s) after start {t0} s"
-        )));
+        return Err(config_err(format!("stop {stop} s must be at least one step ({h} s) after start {t0} s")));
     }
     if span > 1e12 {
         return Err(config_err(format!("{span:.3e} steps is too many")));
@@ -735,12 +629,7 @@ fn time_grid(instances: &[Instance], config: &MasterConfig) -> Result<(f64, f64,
 /// External inputs, then connection sources (deduplicated), in the order given.
 fn default_record(config: &MasterConfig) -> Vec<VarPath> {
     let mut out: Vec<VarPath> = Vec::new();
-    for p in config
-        .inputs
-        .iter()
-        .map(|(p, _)| p)
-        .chain(config.connections.iter().map(|c| &c.from))
-    {
+    for p in config.inputs.iter().map(|(p, _)| p).chain(config.connections.iter().map(|c| &c.from)) {
         if !out.contains(p) {
             out.push(p.clone());
         }
@@ -811,9 +700,7 @@ fn feedthrough_order(
                 .collect::<std::collections::BTreeSet<_>>()
                 .into_iter()
                 .collect();
-            return Err(CosimError::AlgebraicLoop {
-                cycle: cycle.join(", "),
-            });
+            return Err(CosimError::AlgebraicLoop { cycle: cycle.join(", ") });
         };
         done[next] = true;
         order.push(next);
@@ -833,9 +720,7 @@ mod tests {
     fn default_columns_follow_the_recording_layout() {
         let cfg = MasterConfig {
             connections: vec![
-                "EpaPlant.y -> EpaController.y"
-                    .parse::<Connection>()
-                    .unwrap(),
+                "EpaPlant.y -> EpaController.y".parse::<Connection>().unwrap(),
                 "EpaController.u -> EpaPlant.u".parse().unwrap(),
             ],
             inputs: vec![("EpaController.r".parse().unwrap(), Signal::constant(0.1))],
@@ -843,11 +728,7 @@ mod tests {
         };
         let rec = default_record(&cfg);
         assert_eq!(column_names(&rec, true), ["time", "r", "u", "y"]);
-        let dup = vec![
-            VarPath::new("A", "y"),
-            VarPath::new("B", "y"),
-            VarPath::new("B", "u"),
-        ];
+        let dup = vec![VarPath::new("A", "y"), VarPath::new("B", "y"), VarPath::new("B", "u")];
         assert_eq!(column_names(&dup, true), ["time", "A.y", "B.y", "u"]);
         assert_eq!(column_names(&dup, false), ["time", "A.y", "B.y", "B.u"]);
     }

@@ -25,29 +25,17 @@ pub struct Signal {
 
 impl Signal {
     pub fn constant(v: f64) -> Signal {
-        Signal {
-            initial: v,
-            times: Vec::new(),
-            values: Vec::new(),
-        }
+        Signal { initial: v, times: Vec::new(), values: Vec::new() }
     }
 
     /// `before` until `at`, then `after`.
     pub fn step(before: f64, after: f64, at: f64) -> Signal {
-        Signal {
-            initial: before,
-            times: vec![at],
-            values: vec![after],
-        }
+        Signal { initial: before, times: vec![at], values: vec![after] }
     }
 
     /// Holds `initial`, then each `(time, value)` from its time on. Times must increase.
     pub fn steps(initial: f64, switches: &[(f64, f64)]) -> Result<Signal, String> {
-        let mut s = Signal {
-            initial,
-            times: Vec::new(),
-            values: Vec::new(),
-        };
+        let mut s = Signal { initial, times: Vec::new(), values: Vec::new() };
         for &(t, v) in switches {
             if !t.is_finite() || !v.is_finite() {
                 return Err(format!("switch ({t}, {v}) is not finite"));
@@ -74,12 +62,8 @@ impl Signal {
 
     /// Reads `column` against the `time` column of a CSV file (header line required).
     pub fn from_csv(path: &Path, column: &str) -> Result<Signal, String> {
-        let mut rd =
-            csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let headers = rd
-            .headers()
-            .map_err(|e| format!("{}: {e}", path.display()))?
-            .clone();
+        let mut rd = csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let headers = rd.headers().map_err(|e| format!("{}: {e}", path.display()))?.clone();
         let find = |name: &str| headers.iter().position(|h| h.trim() == name);
         let ti = find("time").ok_or_else(|| format!("{}: no 'time' column", path.display()))?;
         let ci = find(column).ok_or_else(|| {
@@ -133,10 +117,7 @@ impl Signal {
     }
 
     pub fn cursor(&self) -> Cursor<'_> {
-        Cursor {
-            signal: self,
-            next: 0,
-        }
+        Cursor { signal: self, next: 0 }
     }
 }
 
@@ -168,9 +149,7 @@ fn num(s: &str) -> Result<f64, String> {
 
 /// "V@T" → (T, V).
 fn switch(s: &str) -> Result<(f64, f64), String> {
-    let (v, t) = s
-        .split_once('@')
-        .ok_or_else(|| format!("'{s}': expected VALUE@TIME"))?;
+    let (v, t) = s.split_once('@').ok_or_else(|| format!("'{s}': expected VALUE@TIME"))?;
     Ok((num(t)?, num(v)?))
 }
 
@@ -181,15 +160,15 @@ impl FromStr for Signal {
         let text = text.trim();
         let Some((kind, rest)) = text.split_once(':') else {
             return num(text).map(Signal::constant).map_err(|e| {
-                format!("{e}; expected a number, const:V, step:V@T, step:V0,V1@T, steps:V1@T1,V2@T2,… or csv:FILE:COLUMN")
+                format!(
+                    "{e}; expected a number, const:V, step:V@T, step:V0,V1@T, steps:V1@T1,V2@T2,… or csv:FILE:COLUMN"
+                )
             });
         };
         match kind.trim() {
             "const" => num(rest).map(Signal::constant),
             "step" => {
-                let (head, t) = rest
-                    .rsplit_once('@')
-                    .ok_or("step: expected step:V@T or step:V0,V1@T")?;
+                let (head, t) = rest.rsplit_once('@').ok_or("step: expected step:V@T or step:V0,V1@T")?;
                 let t = num(t)?;
                 match head.split_once(',') {
                     None => Ok(Signal::step(0.0, num(head)?, t)),
@@ -201,14 +180,10 @@ impl FromStr for Signal {
                 Signal::steps(0.0, &switches)
             }
             "csv" => {
-                let (file, col) = rest
-                    .rsplit_once(':')
-                    .ok_or("csv: expected csv:FILE:COLUMN")?;
+                let (file, col) = rest.rsplit_once(':').ok_or("csv: expected csv:FILE:COLUMN")?;
                 Signal::from_csv(Path::new(file), col)
             }
-            other => Err(format!(
-                "unknown signal kind '{other}' (const, step, steps, csv)"
-            )),
+            other => Err(format!("unknown signal kind '{other}' (const, step, steps, csv)")),
         }
     }
 }
@@ -220,32 +195,15 @@ mod tests {
     #[test]
     fn parses_the_documented_forms() {
         assert_eq!("0.1".parse::<Signal>().unwrap(), Signal::constant(0.1));
-        assert_eq!(
-            "const:-2".parse::<Signal>().unwrap(),
-            Signal::constant(-2.0)
-        );
-        assert_eq!(
-            "step:0.1@0.5".parse::<Signal>().unwrap(),
-            Signal::step(0.0, 0.1, 0.5)
-        );
-        assert_eq!(
-            "step:0.02,0.1@0.5".parse::<Signal>().unwrap(),
-            Signal::step(0.02, 0.1, 0.5)
-        );
+        assert_eq!("const:-2".parse::<Signal>().unwrap(), Signal::constant(-2.0));
+        assert_eq!("step:0.1@0.5".parse::<Signal>().unwrap(), Signal::step(0.0, 0.1, 0.5));
+        assert_eq!("step:0.02,0.1@0.5".parse::<Signal>().unwrap(), Signal::step(0.02, 0.1, 0.5));
         let s: Signal = "steps:0.1@0.5,0.05@2".parse().unwrap();
         assert_eq!(s.value_at(0.0), 0.0);
         assert_eq!(s.value_at(0.5), 0.1);
         assert_eq!(s.value_at(1.99), 0.1);
         assert_eq!(s.value_at(7.0), 0.05);
-        for bad in [
-            "",
-            "x",
-            "step:0.1",
-            "steps:1@2,1@1",
-            "nope:1",
-            "const:nan",
-            "step:1@inf",
-        ] {
+        for bad in ["", "x", "step:0.1", "steps:1@2,1@1", "nope:1", "const:nan", "step:1@inf"] {
             assert!(bad.parse::<Signal>().is_err(), "{bad} should be rejected");
         }
     }
@@ -254,9 +212,7 @@ mod tests {
     fn switch_is_reached_despite_rounding() {
         let s = Signal::step(0.0, 1.0, 0.5);
         let ts = 0.01;
-        let k = (0..100)
-            .find(|&k| s.value_at(k as f64 * ts) == 1.0)
-            .unwrap();
+        let k = (0..100).find(|&k| s.value_at(k as f64 * ts) == 1.0).unwrap();
         assert_eq!(k, 50);
         let mut c = s.cursor();
         let seq: Vec<f64> = (0..100).map(|k| c.value(k as f64 * ts)).collect();

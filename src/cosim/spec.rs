@@ -17,10 +17,7 @@ pub struct VarPath {
 
 impl VarPath {
     pub fn new(instance: impl Into<String>, variable: impl Into<String>) -> VarPath {
-        VarPath {
-            instance: instance.into(),
-            variable: variable.into(),
-        }
+        VarPath { instance: instance.into(), variable: variable.into() }
     }
 }
 
@@ -35,12 +32,8 @@ impl FromStr for VarPath {
     fn from_str(s: &str) -> Result<VarPath, String> {
         let s = s.trim();
         match s.split_once('.') {
-            Some((i, v)) if !i.trim().is_empty() && !v.trim().is_empty() => {
-                Ok(VarPath::new(i.trim(), v.trim()))
-            }
-            _ => Err(format!(
-                "'{s}': expected INSTANCE.VARIABLE (e.g. EpaPlant.y)"
-            )),
+            Some((i, v)) if !i.trim().is_empty() && !v.trim().is_empty() => Ok(VarPath::new(i.trim(), v.trim())),
+            _ => Err(format!("'{s}': expected INSTANCE.VARIABLE (e.g. EpaPlant.y)")),
         }
     }
 }
@@ -59,21 +52,14 @@ impl FromStr for Connection {
         let (a, b) = s
             .split_once("->")
             .or_else(|| s.split_once('='))
-            .ok_or_else(|| {
-                format!("'{s}': expected FROM=TO or 'FROM -> TO' (e.g. EpaPlant.y=EpaController.y)")
-            })?;
-        Ok(Connection {
-            from: a.parse()?,
-            to: b.parse()?,
-        })
+            .ok_or_else(|| format!("'{s}': expected FROM=TO or 'FROM -> TO' (e.g. EpaPlant.y=EpaController.y)"))?;
+        Ok(Connection { from: a.parse()?, to: b.parse()? })
     }
 }
 
 /// `NAME=VALUE` where NAME is a variable path (for `--input` and `--param`).
 pub fn split_assignment(s: &str) -> Result<(VarPath, &str), String> {
-    let (name, value) = s
-        .split_once('=')
-        .ok_or_else(|| format!("'{s}': expected INSTANCE.VARIABLE=VALUE"))?;
+    let (name, value) = s.split_once('=').ok_or_else(|| format!("'{s}': expected INSTANCE.VARIABLE=VALUE"))?;
     Ok((name.parse()?, value.trim()))
 }
 
@@ -95,12 +81,7 @@ pub enum Scheme {
 impl FromStr for Scheme {
     type Err = String;
     fn from_str(s: &str) -> Result<Scheme, String> {
-        match s
-            .trim()
-            .to_ascii_lowercase()
-            .replace(['_', ' '], "-")
-            .as_str()
-        {
+        match s.trim().to_ascii_lowercase().replace(['_', ' '], "-").as_str() {
             "gauss-seidel" | "gs" | "gaussseidel" => Ok(Scheme::GaussSeidel),
             "jacobi" => Ok(Scheme::Jacobi),
             other => Err(format!("unknown scheme '{other}' (gauss-seidel, jacobi)")),
@@ -138,19 +119,13 @@ mod tests {
         assert_eq!(c.from, VarPath::new("EpaPlant", "y"));
         assert_eq!(c.to, VarPath::new("EpaController", "y"));
         let c: Connection = "A.u=B.u".parse().unwrap();
-        assert_eq!(
-            (c.from.instance.as_str(), c.to.instance.as_str()),
-            ("A", "B")
-        );
+        assert_eq!((c.from.instance.as_str(), c.to.instance.as_str()), ("A", "B"));
         assert!("A.u".parse::<Connection>().is_err());
         assert!("Au=B.u".parse::<Connection>().is_err());
         assert!(".u=B.u".parse::<Connection>().is_err());
         let (p, v) = split_assignment("EpaController.mode=1").unwrap();
         assert_eq!((p.variable.as_str(), v), ("mode", "1"));
         assert_eq!("Jacobi".parse::<Scheme>().unwrap(), Scheme::Jacobi);
-        assert_eq!(
-            "gauss_seidel".parse::<Scheme>().unwrap(),
-            Scheme::GaussSeidel
-        );
+        assert_eq!("gauss_seidel".parse::<Scheme>().unwrap(), Scheme::GaussSeidel);
     }
 }

@@ -39,9 +39,8 @@ impl FmuController {
         let id = fmu.info().model_identifier.clone();
         let mut inst = fmu.instantiate(&id).map_err(err)?;
         for p in params {
-            let (name, value) = p
-                .split_once('=')
-                .ok_or_else(|| DaqError::Input(format!("--param `{p}`: expected NAME=VALUE")))?;
+            let (name, value) =
+                p.split_once('=').ok_or_else(|| DaqError::Input(format!("--param `{p}`: expected NAME=VALUE")))?;
             inst.set_from_str(name.trim(), value.trim()).map_err(err)?;
         }
         let var = |inst: &Instance, name: &str, want: Causality| -> Result<u32, DaqError> {
@@ -62,7 +61,10 @@ impl FmuController {
         let ts = match inst.variable("Ts") {
             Ok(_) => inst.get_real_by_name("Ts").map_err(err)?,
             Err(_) => fmu.info().default_experiment.step_size.ok_or_else(|| {
-                DaqError::Input(format!("{}: no parameter Ts and no DefaultExperiment stepSize: give --period", path.display()))
+                DaqError::Input(format!(
+                    "{}: no parameter Ts and no DefaultExperiment stepSize: give --period",
+                    path.display()
+                ))
             })?,
         };
         let step = period.unwrap_or(ts);

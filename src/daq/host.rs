@@ -180,7 +180,8 @@ pub fn run(
             fresh = Some(s0);
         } else {
             buf.clear();
-            let until = if cfg.realtime { due.max(last_send) + cfg.rx_window } else { Instant::now() + cfg.fast_timeout };
+            let until =
+                if cfg.realtime { due.max(last_send) + cfg.rx_window } else { Instant::now() + cfg.fast_timeout };
             let wait = fault.is_none().then_some(WaitFor { ack: (!streaming).then_some(k as u32), until });
             if let Err(e) = backend.receive(wait, &mut buf) {
                 raise(&mut fault, k, Fault::Backend(e.to_string()), log);
@@ -241,12 +242,8 @@ pub fn run(
             u = lim.null();
             status = format!("fault:{}", fault.as_ref().map_or("", |f| f.kind));
         }
-        let c = Command {
-            seq: (k + 1) as u32,
-            ack: newest_seq,
-            status: if fault.is_none() { cmd::ENABLE } else { 0 },
-            u,
-        };
+        let c =
+            Command { seq: (k + 1) as u32, ack: newest_seq, status: if fault.is_none() { cmd::ENABLE } else { 0 }, u };
         let sent = backend.send(&c);
         last_send = Instant::now();
         if let Err(e) = sent {

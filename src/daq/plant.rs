@@ -45,7 +45,8 @@ pub fn build(choice: &PlantChoice, ts: f64) -> Result<Built, DaqError> {
             if let Some(l) = choice.load_kg {
                 cfg.load_kg = l;
             }
-            let rig = Rig::new(&cfg, &Effects::none(), choice.seed).map_err(|e| DaqError::Input(format!("virtual rig: {e}")))?;
+            let rig = Rig::new(&cfg, &Effects::none(), choice.seed)
+                .map_err(|e| DaqError::Input(format!("virtual rig: {e}")))?;
             let label = format!("virtual rig, {} kg, seed {}", cfg.load_kg, choice.seed);
             Ok((Box::new(rig), label, (0.0, cfg.stroke_m)))
         }

@@ -50,7 +50,9 @@ impl Profile {
     pub fn parse_steps(text: &str) -> Result<Self, DaqError> {
         let (mut points, mut labels) = (Vec::new(), Vec::new());
         for (i, item) in text.split(',').map(str::trim).enumerate() {
-            let bad = |why: &str| DaqError::Input(format!("--steps item {} `{item}`: {why} (expected position_m@time_s)", i + 1));
+            let bad = |why: &str| {
+                DaqError::Input(format!("--steps item {} `{item}`: {why} (expected position_m@time_s)", i + 1))
+            };
             let (p, t) = item.split_once('@').ok_or_else(|| bad("no `@`"))?;
             let p: f64 = p.trim().parse().map_err(|_| bad("position is not a number"))?;
             let t: f64 = t.trim().parse().map_err(|_| bad("time is not a number"))?;
@@ -69,8 +71,10 @@ impl Profile {
             if line.is_empty() {
                 continue;
             }
-            let bad = |why: &str| DaqError::Input(format!("{src}, line {}: {why} (expected `time_s position_m`)", n + 1));
-            let fields: Vec<&str> = line.split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()).collect();
+            let bad =
+                |why: &str| DaqError::Input(format!("{src}, line {}: {why} (expected `time_s position_m`)", n + 1));
+            let fields: Vec<&str> =
+                line.split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()).collect();
             if fields.len() != 2 {
                 return Err(bad(&format!("{} fields", fields.len())));
             }

@@ -222,7 +222,9 @@ impl RigServer {
             self.sock.set_read_timeout(Some(timeout)).map_err(|e| DaqError::Backend(e.to_string()))?;
             let (n, from) = match self.sock.recv_from(&mut buf) {
                 Ok(x) => x,
-                Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => continue,
+                Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => {
+                    continue
+                }
                 Err(e) if e.kind() == ErrorKind::ConnectionRefused => continue,
                 Err(e) => return Err(DaqError::Backend(format!("receive: {e}"))),
             };

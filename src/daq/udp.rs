@@ -30,11 +30,7 @@ impl UdpBackend {
             .next()
             .ok_or_else(|| DaqError::Input(format!("udp backend: `{target}` resolves to no address")))?;
         let local: SocketAddr = if peer.is_ipv4() { "0.0.0.0:0" } else { "[::]:0" }.parse().expect("literal");
-        let local = if peer.ip().is_loopback() {
-            SocketAddr::new(peer.ip(), 0)
-        } else {
-            local
-        };
+        let local = if peer.ip().is_loopback() { SocketAddr::new(peer.ip(), 0) } else { local };
         let sock = UdpSocket::bind(local).map_err(|e| DaqError::Backend(format!("cannot bind a UDP socket: {e}")))?;
         sock.connect(peer).map_err(|e| DaqError::Backend(format!("cannot connect UDP socket to {peer}: {e}")))?;
         Ok(UdpBackend { sock, peer, period_us: 0, buf: [0; 2048] })
@@ -59,7 +55,9 @@ impl UdpBackend {
     fn recv_one(&mut self) -> Result<Option<Received>, DaqError> {
         match self.sock.recv(&mut self.buf) {
             Ok(n) => Ok(Some(decode_sample(&self.buf[..n]))),
-            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::ConnectionRefused) => {
+            Err(e)
+                if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::ConnectionRefused) =>
+            {
                 Ok(None)
             }
             Err(e) if e.kind() == ErrorKind::Interrupted => Ok(None),

@@ -198,10 +198,13 @@ impl Watchdog {
         self.last_fresh_tick = k;
         // Stuck sensor: unchanged while the valve is surely open, away from the end stops.
         let (lo, hi) = self.cfg.stroke;
-        let at_stop = s.status & smp::END_STOP != 0
-            || s.y <= lo + self.cfg.stroke_margin
-            || s.y >= hi - self.cfg.stroke_margin;
-        if self.cfg.stuck_time > 0.0 && !at_stop && self.last_u.abs() >= self.cfg.stuck_u && (s.y - self.held_y).abs() <= self.cfg.stuck_tol {
+        let at_stop =
+            s.status & smp::END_STOP != 0 || s.y <= lo + self.cfg.stroke_margin || s.y >= hi - self.cfg.stroke_margin;
+        if self.cfg.stuck_time > 0.0
+            && !at_stop
+            && self.last_u.abs() >= self.cfg.stuck_u
+            && (s.y - self.held_y).abs() <= self.cfg.stuck_tol
+        {
             self.stuck_periods += 1;
             let secs = self.stuck_periods as f64 * self.ts;
             if secs >= self.cfg.stuck_time - 1e-9 {

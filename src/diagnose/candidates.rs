@@ -134,7 +134,10 @@ pub fn library(ctx: &Context) -> Vec<Candidate> {
             },
             None => Candidate {
                 name: "air_compressibility",
-                params: vec![p("wn_rad_s", "rad/s", 2.0 * std::f64::consts::PI * 1.5, wn_hi), p("zeta", "1", 0.05, 1.0)],
+                params: vec![
+                    p("wn_rad_s", "rad/s", 2.0 * std::f64::consts::PI * 1.5, wn_hi),
+                    p("zeta", "1", 0.05, 1.0),
+                ],
                 neutral: vec![wn_hi, 1.0],
                 build: |x, _| Effect::AirCompressibility { wn_rad_s: x[0], zeta: x[1] },
             },
@@ -171,7 +174,16 @@ mod tests {
     use crate::model::augmented::EFFECT_NAMES;
 
     fn ctx() -> Context {
-        Context { ts: 0.01, duration: 40.0, u_absmax: 5.0, y_min: 0.0, y_max: 0.2, noise: 5e-5, v_rest: 0.005, spring: None }
+        Context {
+            ts: 0.01,
+            duration: 40.0,
+            u_absmax: 5.0,
+            y_min: 0.0,
+            y_max: 0.2,
+            noise: 5e-5,
+            v_rest: 0.005,
+            spring: None,
+        }
     }
 
     #[test]

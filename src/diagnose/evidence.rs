@@ -86,9 +86,11 @@ pub fn explain(i: &Inputs) -> Explained {
         }
         Effect::ValveSaturation { u_sat_v } => {
             let k = i.k_short;
-            let sat: Vec<bool> = (0..p.u.len()).map(|t| (1..=k).any(|j| t >= j && p.u[t - j].abs() > u_sat_v)).collect();
+            let sat: Vec<bool> =
+                (0..p.u.len()).map(|t| (1..=k).any(|j| t >= j && p.u[t - j].abs() > u_sat_v)).collect();
             let ns = i.idx.iter().filter(|&&t| p.u[t].abs() > u_sat_v).count() as f64 / i.idx.len().max(1) as f64;
-            let es: f64 = i.idx.iter().filter(|&&t| sat[t]).map(|&t| removed[t]).sum::<f64>() / removed_total.max(1e-300);
+            let es: f64 =
+                i.idx.iter().filter(|&&t| sat[t]).map(|&t| removed[t]).sum::<f64>() / removed_total.max(1e-300);
             numbers.insert("u_sat_v".into(), json!(u_sat_v));
             numbers.insert("samples_beyond_share".into(), json!(ns));
             numbers.insert("removed_energy_after_saturated_commands_share".into(), json!(es));
@@ -173,7 +175,10 @@ pub fn explain(i: &Inputs) -> Explained {
                  play, from rest behind a friction).",
                 2.0 * charge
             ));
-            format!("The model misses a backlash (play) of about {:.2} mm between the piston and the measured position.", play_m * 1e3)
+            format!(
+                "The model misses a backlash (play) of about {:.2} mm between the piston and the measured position.",
+                play_m * 1e3
+            )
         }
         Effect::SupplyPressureDrift { pressure_rate_per_s: rate } => {
             let change = rate * duration;
@@ -220,14 +225,20 @@ pub fn explain(i: &Inputs) -> Explained {
             numbers.insert("removed_energy_share_after_change".into(), json!(after_share));
             numbers.insert("time_share_after_change".into(), json!(1.0 - at_s / duration));
             let arx = &p.stage_model(i.after).base.arx;
-            let modes = crate::model::mode::mode_frequency(arx, ts)
-                .zip(crate::model::mode::heavier(arx, mass_factor, ts).and_then(|h| crate::model::mode::mode_frequency(&h, ts)));
+            let modes = crate::model::mode::mode_frequency(arx, ts).zip(
+                crate::model::mode::heavier(arx, mass_factor, ts)
+                    .and_then(|h| crate::model::mode::mode_frequency(&h, ts)),
+            );
             let mode_text = match modes {
                 Some((w0, w1)) => {
                     let hz = |w: f64| w / (2.0 * std::f64::consts::PI);
                     derived.push(param("mode_frequency_before_hz", hz(w0), "Hz"));
                     derived.push(param("mode_frequency_after_hz", hz(w1), "Hz"));
-                    format!(", which moves the mode between valve flow and piston velocity from {:.1} Hz to {:.1} Hz", hz(w0), hz(w1))
+                    format!(
+                        ", which moves the mode between valve flow and piston velocity from {:.1} Hz to {:.1} Hz",
+                        hz(w0),
+                        hz(w1)
+                    )
                 }
                 None => String::new(),
             };
@@ -338,7 +349,10 @@ pub fn explain(i: &Inputs) -> Explained {
     }
     let _ = i.labels;
     for s in &stats {
-        numbers.insert(format!("regime.{}", s.name), json!({"sample_share": s.sample_share, "removed_energy_share": s.energy_share}));
+        numbers.insert(
+            format!("regime.{}", s.name),
+            json!({"sample_share": s.sample_share, "removed_energy_share": s.energy_share}),
+        );
     }
     Explained { derived, evidence: Evidence { text, numbers }, summary }
 }

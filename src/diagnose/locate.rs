@@ -33,7 +33,19 @@ pub fn labels(y: &[f64], ts: f64, noise: f64) -> Labels {
     let vel = velocity(y, ts);
     let v_rest = rest_velocity(noise, ts);
     let moving: Vec<bool> = vel.iter().map(|v| v.abs() > v_rest).collect();
-    let dir: Vec<i8> = vel.iter().zip(&moving).map(|(v, &m)| if !m { 0 } else if *v > 0.0 { 1 } else { -1 }).collect();
+    let dir: Vec<i8> = vel
+        .iter()
+        .zip(&moving)
+        .map(|(v, &m)| {
+            if !m {
+                0
+            } else if *v > 0.0 {
+                1
+            } else {
+                -1
+            }
+        })
+        .collect();
     let n = y.len();
     let mut since_reversal = vec![f64::INFINITY; n];
     let mut since_start = vec![f64::INFINITY; n];
@@ -74,20 +86,34 @@ pub fn regimes(l: &Labels, u: &[f64], y: &[f64], ts: f64) -> Vec<Regime> {
     let span = (ymax - ymin).max(1e-9);
     let ms = EVENT_WINDOW_S * 1e3;
     let third = n as f64 * ts / 3.0;
-    let mk = |name, description: String, f: &dyn Fn(usize) -> bool| Regime { name, description, mask: (0..n).map(f).collect() };
+    let mk = |name, description: String, f: &dyn Fn(usize) -> bool| Regime {
+        name,
+        description,
+        mask: (0..n).map(f).collect(),
+    };
     vec![
         mk("rest", format!("at rest (|velocity| ≤ {:.1} mm/s)", l.v_rest * 1e3), &|t| !l.moving[t]),
         mk("motion", "in motion".into(), &|t| l.moving[t]),
         mk("extending", "extending (velocity > 0)".into(), &|t| l.dir[t] > 0),
         mk("retracting", "retracting (velocity < 0)".into(), &|t| l.dir[t] < 0),
-        mk("after_reversal", format!("within {ms:.0} ms after velocity reversals"), &|t| l.since_reversal[t] <= EVENT_WINDOW_S),
-        mk("after_start", format!("within {ms:.0} ms after starts from rest (breakaway)"), &|t| l.since_start[t] <= EVENT_WINDOW_S),
-        mk("high_command", format!("at high command (|u| ≥ {:.2} V, 80 % of the largest)", 0.8 * umax), &|t| u[t].abs() >= 0.8 * umax && umax > 0.0),
-        mk("stroke_ends", format!("near the stroke ends (outer 10 % of {:.1}–{:.1} mm)", ymin * 1e3, ymax * 1e3), &|t| {
-            y[t] <= ymin + 0.1 * span || y[t] >= ymax - 0.1 * span
+        mk("after_reversal", format!("within {ms:.0} ms after velocity reversals"), &|t| {
+            l.since_reversal[t] <= EVENT_WINDOW_S
         }),
+        mk("after_start", format!("within {ms:.0} ms after starts from rest (breakaway)"), &|t| {
+            l.since_start[t] <= EVENT_WINDOW_S
+        }),
+        mk("high_command", format!("at high command (|u| ≥ {:.2} V, 80 % of the largest)", 0.8 * umax), &|t| {
+            u[t].abs() >= 0.8 * umax && umax > 0.0
+        }),
+        mk(
+            "stroke_ends",
+            format!("near the stroke ends (outer 10 % of {:.1}–{:.1} mm)", ymin * 1e3, ymax * 1e3),
+            &|t| y[t] <= ymin + 0.1 * span || y[t] >= ymax - 0.1 * span,
+        ),
         mk("first_third", format!("in the first third (t < {third:.1} s)"), &|t| (t as f64 * ts) < third),
-        mk("last_third", format!("in the last third (t ≥ {:.1} s)", 2.0 * third), &|t| (t as f64 * ts) >= 2.0 * third),
+        mk("last_third", format!("in the last third (t ≥ {:.1} s)", 2.0 * third), &|t| {
+            (t as f64 * ts) >= 2.0 * third
+        }),
     ]
 }
 
@@ -236,14 +262,21 @@ pub fn pct(x: f64) -> String {
 /// The sentence for a regime: "62 % of the residual energy lies within 150 ms after velocity
 /// reversals, which are 8 % of the samples".
 pub fn regime_sentence(what: &str, s: &RegimeStat) -> String {
-    format!("{} of the {what} lies {}, which are {} of the samples", pct(s.energy_share), s.description, pct(s.sample_share))
+    format!(
+        "{} of the {what} lies {}, which are {} of the samples",
+        pct(s.energy_share),
+        s.description,
+        pct(s.sample_share)
+    )
 }
 
 /// The regimes where `stats` concentrate most (concentration ≥ `min_conc`, at least 10 % of energy).
 pub fn concentrated(stats: &[RegimeStat], min_conc: f64) -> Vec<&RegimeStat> {
     let mut v: Vec<&RegimeStat> = stats
         .iter()
-        .filter(|s| s.concentration >= min_conc && s.energy_share >= 0.1 && s.sample_share > 0.0 && s.sample_share < 0.9)
+        .filter(|s| {
+            s.concentration >= min_conc && s.energy_share >= 0.1 && s.sample_share > 0.0 && s.sample_share < 0.9
+        })
         .collect();
     v.sort_by(|a, b| b.concentration.total_cmp(&a.concentration));
     v

@@ -29,12 +29,12 @@ use crate::model::{ModelError, ModelFile};
 use crate::recording::Recording;
 
 use candidates::{library, Context};
-use select::{Problem, Round, Stage};
-pub use select::Thresholds;
 pub use document::{
     Criterion, Diagnosis, Evidence, Finding, GainRefit, HeldOutFit, Localisation, Parameter, Rejected, Score,
     DIAGNOSIS_FORMAT, DIAGNOSIS_VERSION,
 };
+pub use select::Thresholds;
+use select::{Problem, Round, Stage};
 
 /// Shortest recording that can be judged, s (fit and validation blocks need several steps).
 pub const MIN_DURATION_S: f64 = 8.0;
@@ -154,10 +154,7 @@ pub fn diagnose(
     } else {
         for c in &opts.candidates {
             if !EFFECT_NAMES.contains(&c.as_str()) {
-                return Err(DiagnoseError::Input(format!(
-                    "unknown effect `{c}` (known: {})",
-                    EFFECT_NAMES.join(", ")
-                )));
+                return Err(DiagnoseError::Input(format!("unknown effect `{c}` (known: {})", EFFECT_NAMES.join(", "))));
             }
         }
         opts.candidates.iter().map(|s| s.as_str()).collect()
@@ -249,7 +246,12 @@ pub fn diagnose(
             fit_before: fits(&before),
             fit_after: fits(after),
             gain_factor: after.gain,
-            score: Score { delta_bic: s.delta_bic, rel_improvement: s.rel_improvement, n_params: s.n_params, n_eff: r.n_eff },
+            score: Score {
+                delta_bic: s.delta_bic,
+                rel_improvement: s.rel_improvement,
+                n_params: s.n_params,
+                n_eff: r.n_eff,
+            },
             summary: ev.summary,
         });
     }
@@ -263,12 +265,13 @@ pub fn diagnose(
         .map(|(r, s)| Rejected {
             effect: s.name.into(),
             parameters: params_of(&s.effect),
-            score: Score { delta_bic: s.delta_bic, rel_improvement: s.rel_improvement, n_params: s.n_params, n_eff: r.n_eff },
-            reason: if s.passes {
-                "passed, but the limit of findings was reached".into()
-            } else {
-                s.reason.clone()
+            score: Score {
+                delta_bic: s.delta_bic,
+                rel_improvement: s.rel_improvement,
+                n_params: s.n_params,
+                n_eff: r.n_eff,
             },
+            reason: if s.passes { "passed, but the limit of findings was reached".into() } else { s.reason.clone() },
         })
         .collect();
 
@@ -279,12 +282,26 @@ pub fn diagnose(
     augmented.source = Some(format!(
         "epa diagnose: {} with {}",
         model.source.clone().unwrap_or_else(|| "model".into()),
-        if findings.is_empty() { "no effect added".to_string() } else { findings.iter().map(|f| f.effect.clone()).collect::<Vec<_>>().join(", ") }
+        if findings.is_empty() {
+            "no effect added".to_string()
+        } else {
+            findings.iter().map(|f| f.effect.clone()).collect::<Vec<_>>().join(", ")
+        }
     ));
     augmented.fit = None;
 
     let summary = evidence::overall_summary(&findings, &fit_given, &fit_final, &localisation, &gain_refit);
-    let series = report::Series::new(&problem, &given_stage, &final_stage, &findings, &labels, k_short, k_long, &localisation, rec.time[0]);
+    let series = report::Series::new(
+        &problem,
+        &given_stage,
+        &final_stage,
+        &findings,
+        &labels,
+        k_short,
+        k_long,
+        &localisation,
+        rec.time[0],
+    );
     let diagnosis = Diagnosis {
         format: DIAGNOSIS_FORMAT.into(),
         version: DIAGNOSIS_VERSION,

@@ -193,11 +193,21 @@ mod tests {
         let ts = 0.01;
         let (wn, zeta) = (26.0, 0.4);
         let pair = Complex::new(-zeta * wn, wn * (1.0f64 - zeta * zeta).sqrt());
-        let base = Hammerstein::new(DeadZone::new(-0.5, 0.5, 1.0, 1.0).unwrap(), arx_with_poles(&[pair, pair.conj()], ts)).unwrap();
+        let base =
+            Hammerstein::new(DeadZone::new(-0.5, 0.5, 1.0, 1.0).unwrap(), arx_with_poles(&[pair, pair.conj()], ts))
+                .unwrap();
         let n = 3000;
         let duration = n as f64 * ts;
         let moving = |from: usize, to: usize| -> Vec<f64> {
-            (0..n).map(|k| if k < from || k >= to { 0.0 } else { 2.0 * (0.021 * k as f64).sin() + 1.5 * (0.13 * k as f64).sin() }).collect()
+            (0..n)
+                .map(|k| {
+                    if k < from || k >= to {
+                        0.0
+                    } else {
+                        2.0 * (0.021 * k as f64).sin() + 1.5 * (0.13 * k as f64).sin()
+                    }
+                })
+                .collect()
         };
         // The rule splits what follows the first judged sample (50) in two: at sample 1525.
         let mid = 50 + (n - 50) / 2;
@@ -206,8 +216,18 @@ mod tests {
         let verdict = |truth: Effect, u: &[f64]| {
             let rec = AugmentedModel { base: base.clone(), ts, effects: vec![truth] };
             // A little deterministic "noise" so no residual is exactly zero.
-            let y: Vec<f64> = rec.simulate(u, 0.0).iter().enumerate().map(|(i, v)| v + 2e-6 * ((i * 37) % 11) as f64).collect();
-            let ctx = Context { ts, duration, u_absmax: 3.5, y_min: -0.1, y_max: 0.1, noise: 2e-6, v_rest: 0.003, spring: Some((wn, zeta)) };
+            let y: Vec<f64> =
+                rec.simulate(u, 0.0).iter().enumerate().map(|(i, v)| v + 2e-6 * ((i * 37) % 11) as f64).collect();
+            let ctx = Context {
+                ts,
+                duration,
+                u_absmax: 3.5,
+                y_min: -0.1,
+                y_max: 0.1,
+                noise: 2e-6,
+                v_rest: 0.003,
+                spring: Some((wn, zeta)),
+            };
             let p = Problem {
                 u,
                 y: &y,

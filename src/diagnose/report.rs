@@ -80,7 +80,11 @@ fn binned_rms(x: &[f64], e: &[f64], edges: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let mut c = vec![];
     let mut r = vec![];
     for w in edges.windows(2) {
-        let (s, n) = x.iter().zip(e).filter(|(v, _)| **v >= w[0] && **v < w[1]).fold((0.0, 0usize), |(s, n), (_, e)| (s + e * e, n + 1));
+        let (s, n) = x
+            .iter()
+            .zip(e)
+            .filter(|(v, _)| **v >= w[0] && **v < w[1])
+            .fold((0.0, 0usize), |(s, n), (_, e)| (s + e * e, n + 1));
         if n >= 5 {
             c.push(0.5 * (w[0] + w[1]));
             r.push((s / n as f64).sqrt());
@@ -116,7 +120,14 @@ fn regime_plot(
                 as_.push(a[j]);
             }
         }
-        RegimePlot { title: title.into(), x_label: xl.into(), y_label: rms_label.clone(), x: xs, before: mm(bs), after: mm(as_) }
+        RegimePlot {
+            title: title.into(),
+            x_label: xl.into(),
+            y_label: rms_label.clone(),
+            x: xs,
+            before: mm(bs),
+            after: mm(as_),
+        }
     };
     match f.effect.as_str() {
         "dead_time" => {
@@ -140,7 +151,12 @@ fn regime_plot(
         }
         "valve_saturation" => {
             let umax = p.ctx.u_absmax.max(0.1);
-            by(&p.u.iter().map(|v| v.abs()).collect::<Vec<_>>(), &linspace(0.0, umax * 1.0001, 12), "Residual against command magnitude", "|u| (V)")
+            by(
+                &p.u.iter().map(|v| v.abs()).collect::<Vec<_>>(),
+                &linspace(0.0, umax * 1.0001, 12),
+                "Residual against command magnitude",
+                "|u| (V)",
+            )
         }
         "air_compressibility" => {
             let x: Vec<f64> = l.since_start.iter().map(|v| v.min(10.0)).collect();
@@ -149,7 +165,12 @@ fn regime_plot(
         // Friction: a reversal must first swing the pressure that holds it.
         "coulomb_friction" | "backlash" => {
             let x: Vec<f64> = l.since_reversal.iter().map(|v| v.min(10.0)).collect();
-            by(&x, &linspace(0.0, 1.0, 20), "Residual against time since a velocity reversal", "time since reversal (s)")
+            by(
+                &x,
+                &linspace(0.0, 1.0, 20),
+                "Residual against time since a velocity reversal",
+                "time since reversal (s)",
+            )
         }
         "direction_asymmetry" => {
             let vmax = l.vel.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-3);
@@ -158,12 +179,22 @@ fn regime_plot(
         }
         "end_stop" => {
             let x: Vec<f64> = p.y.iter().map(|v| v * 1e3).collect();
-            by(&x, &linspace(p.ctx.y_min * 1e3, p.ctx.y_max * 1e3 + 1e-6, 16), "Residual against position in the stroke", "y (mm)")
+            by(
+                &x,
+                &linspace(p.ctx.y_min * 1e3, p.ctx.y_max * 1e3 + 1e-6, 16),
+                "Residual against position in the stroke",
+                "y (mm)",
+            )
         }
         _ => {
             // Time-varying effects: residual RMS in 2 s slices over the recording.
             let t_end = time.last().copied().unwrap_or(0.0) + p.ts;
-            by(time, &linspace(time[0], t_end, ((t_end - time[0]) / 2.0).ceil().max(2.0) as usize), "Residual over the recording", "time (s)")
+            by(
+                time,
+                &linspace(time[0], t_end, ((t_end - time[0]) / 2.0).ceil().max(2.0) as usize),
+                "Residual over the recording",
+                "time (s)",
+            )
         }
     }
 }
@@ -245,7 +276,11 @@ pre{background:#f6f6f6;padding:1em;white-space:pre-wrap}</style></head><body>\n"
             })
             .collect::<Vec<_>>()
             .join("; ");
-        out += &format!("; ΔBIC = {:.1}, RMS reduction {:.1} %.</p>\n", f.score.delta_bic, 100.0 * f.score.rel_improvement);
+        out += &format!(
+            "; ΔBIC = {:.1}, RMS reduction {:.1} %.</p>\n",
+            f.score.delta_bic,
+            100.0 * f.score.rel_improvement
+        );
         if !rp.x.is_empty() {
             out += &Chart::new(&rp.title, &rp.x_label, &rp.y_label)
                 .line("model before", &rp.x, &rp.before)
@@ -280,7 +315,11 @@ pre{background:#f6f6f6;padding:1em;white-space:pre-wrap}</style></head><body>\n"
             esc(&r.reason)
         );
     }
-    out += &format!("</table>\n<h2>Criterion</h2><p>{}</p><p>Split: {}.</p>\n", esc(&d.criterion.description), esc(&d.criterion.split));
+    out += &format!(
+        "</table>\n<h2>Criterion</h2><p>{}</p><p>Split: {}.</p>\n",
+        esc(&d.criterion.description),
+        esc(&d.criterion.split)
+    );
     out += "</body></html>\n";
     Ok(out)
 }

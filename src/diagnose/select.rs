@@ -164,7 +164,11 @@ impl Problem<'_> {
         }
         let phi = nalgebra::DMatrix::from_fn(rows.len(), na + nb, |r, j| {
             let t = rows[r];
-            if j < na { -x[t - 1 - j] } else { ud[t - nk - (j - na)] }
+            if j < na {
+                -x[t - 1 - j]
+            } else {
+                ud[t - nk - (j - na)]
+            }
         });
         let target = nalgebra::DVector::from_iterator(rows.len(), rows.iter().map(|&t| x[t]));
         match crate::ident::lstsq(&phi, &target) {
@@ -172,7 +176,11 @@ impl Problem<'_> {
                 let mut m = self.base.clone();
                 m.arx.a = theta.iter().take(na).copied().collect();
                 m.arx.b = theta.iter().skip(na).copied().collect();
-                if m.arx.validate().is_ok() { m } else { self.base.clone() }
+                if m.arx.validate().is_ok() {
+                    m
+                } else {
+                    self.base.clone()
+                }
             }
             _ => self.base.clone(),
         }
@@ -241,7 +249,8 @@ impl Problem<'_> {
             let next = if den > 0.0 { (g + h * num / den).clamp(g0 / GAIN_RANGE, g0 * GAIN_RANGE) } else { g };
             let sse_g: f64 = idx.iter().zip(&ya).map(|(&i, a)| (self.y[i] - a).powi(2)).sum();
             let t = (next - g) / h;
-            let sse_affine: f64 = idx.iter().zip(&ya).zip(&yb).map(|((&i, a), b)| (self.y[i] - a - t * (b - a)).powi(2)).sum();
+            let sse_affine: f64 =
+                idx.iter().zip(&ya).zip(&yb).map(|((&i, a), b)| (self.y[i] - a - t * (b - a)).powi(2)).sum();
             (next, sse_g, sse_affine)
         };
         let (g1, sse0, sse1_affine) = step(g0);
@@ -271,7 +280,8 @@ impl Problem<'_> {
     /// current values), then the coordinate polish; the gain in closed form inside. Correlated
     /// parameters (a dead time that absorbed part of a backlash) need the joint search.
     pub fn refit_jointly(&self, s: &Stage, seed: u64) -> Stage {
-        let bounds: Vec<(f64, f64)> = s.fitted.iter().flat_map(|(c, _)| c.params.iter().map(|q| (q.lo, q.hi))).collect();
+        let bounds: Vec<(f64, f64)> =
+            s.fitted.iter().flat_map(|(c, _)| c.params.iter().map(|q| (q.lo, q.hi))).collect();
         let x0: Vec<f64> = s.fitted.iter().flat_map(|(_, v)| v.iter().copied()).collect();
         let unflat = |x: &[f64]| unflatten(&s.fitted, x);
         let f = |x: &[f64]| self.best_gain(&self.effects_of(&unflat(x)), s.gain, &self.fit_idx).1;
@@ -290,7 +300,8 @@ impl Problem<'_> {
         if s.fitted.is_empty() {
             return s.clone();
         }
-        let bounds: Vec<(f64, f64)> = s.fitted.iter().flat_map(|(c, _)| c.params.iter().map(|q| (q.lo, q.hi))).collect();
+        let bounds: Vec<(f64, f64)> =
+            s.fitted.iter().flat_map(|(c, _)| c.params.iter().map(|q| (q.lo, q.hi))).collect();
         let mut x: Vec<f64> = s.fitted.iter().flat_map(|(_, v)| v.iter().copied()).collect();
         let unflat = |x: &[f64]| {
             let mut at = 0;
@@ -368,7 +379,9 @@ pub fn fit_candidate(p: &Problem, stage: &Stage, c: &Candidate, round: usize) ->
     };
     let f = |x: &[f64]| p.best_gain(&with(x), stage.gain, &p.fit_idx).1;
     let cfg = pso_config(bounds.len(), seed_for(p.seed, c.name, round));
-    let mut x = minimise(f, &bounds, std::slice::from_ref(&c.neutral), &cfg).map(|r| r.best).unwrap_or_else(|_| c.neutral.clone());
+    let mut x = minimise(f, &bounds, std::slice::from_ref(&c.neutral), &cfg)
+        .map(|r| r.best)
+        .unwrap_or_else(|_| c.neutral.clone());
     polish(&bounds, &mut x, 8, &f);
     let (g, _) = p.best_gain(&with(&x), stage.gain, &p.fit_idx);
     let mut joint = stage.clone();
@@ -436,7 +449,11 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
                 }
                 let min_rel = th.min_rel_for(r, base_rms, p.ctx.noise);
                 if rel_improvement < min_rel {
-                    reasons.push(format!("residual RMS reduced by {:.1} % < {:.0} %", 100.0 * rel_improvement, 100.0 * min_rel));
+                    reasons.push(format!(
+                        "residual RMS reduced by {:.1} % < {:.0} %",
+                        100.0 * rel_improvement,
+                        100.0 * min_rel
+                    ));
                 }
                 if let Some(why) = plausible::implausible(p, &joint, &effect) {
                     reasons.push(why);
@@ -510,13 +527,27 @@ mod tests {
     /// The closed-form gain of an affine case equals the gain found by a fine scan.
     #[test]
     fn best_gain_matches_a_scan() {
-        let base = Hammerstein::new(DeadZone::new(-0.5, 0.4, 1.0, 1.0).unwrap(), Arx::new(vec![-1.8, 0.8], vec![4e-4, 2e-4], 1).unwrap()).unwrap();
+        let base = Hammerstein::new(
+            DeadZone::new(-0.5, 0.4, 1.0, 1.0).unwrap(),
+            Arx::new(vec![-1.8, 0.8], vec![4e-4, 2e-4], 1).unwrap(),
+        )
+        .unwrap();
         let u: Vec<f64> = (0..1500).map(|k| 3.0 * (0.013 * k as f64).sin() + (0.11 * k as f64).cos()).collect();
         let mut truth = base.clone();
         truth.arx.b.iter_mut().for_each(|b| *b *= 1.13);
         let truth = AugmentedModel { base: truth, ts: 0.01, effects: vec![Effect::DeadTime { delay_s: 0.02 }] };
-        let y: Vec<f64> = truth.simulate(&u, 0.0).iter().enumerate().map(|(i, v)| v + 1e-4 * ((i * 37) % 11) as f64).collect();
-        let ctx = Context { ts: 0.01, duration: 15.0, u_absmax: 4.0, y_min: -0.1, y_max: 0.1, noise: 1e-5, v_rest: 0.003, spring: None };
+        let y: Vec<f64> =
+            truth.simulate(&u, 0.0).iter().enumerate().map(|(i, v)| v + 1e-4 * ((i * 37) % 11) as f64).collect();
+        let ctx = Context {
+            ts: 0.01,
+            duration: 15.0,
+            u_absmax: 4.0,
+            y_min: -0.1,
+            y_max: 0.1,
+            noise: 1e-5,
+            v_rest: 0.003,
+            spring: None,
+        };
         let p = Problem {
             u: &u,
             y: &y,
@@ -538,6 +569,9 @@ mod tests {
         let scan = (0..=400).map(|i| 0.9 + i as f64 * 0.001).map(|g| (g, p.sse(&p.model(g, &eff), &p.fit_idx)));
         let (gs, ss) = scan.min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
         assert!((g - gs).abs() < 1.5e-3 && (g - 1.13).abs() < 0.01, "{g} vs scan {gs}");
-        assert!((sse - p.sse(&p.model(g, &eff), &p.fit_idx)).abs() <= 1e-9 * sse.max(1e-300) + 1e-18 && sse <= ss * (1.0 + 1e-6));
+        assert!(
+            (sse - p.sse(&p.model(g, &eff), &p.fit_idx)).abs() <= 1e-9 * sse.max(1e-300) + 1e-18
+                && sse <= ss * (1.0 + 1e-6)
+        );
     }
 }

@@ -42,13 +42,7 @@ pub fn savgol(y: &[f64], m: usize) -> Vec<f64> {
         .map(|j| (3.0 * (3.0 * mf * mf + 3.0 * mf - 1.0) - 15.0 * (j * j) as f64) / den)
         .collect();
     (0..n)
-        .map(|t| {
-            if t < m || t + m >= n {
-                y[t]
-            } else {
-                w.iter().enumerate().map(|(i, wi)| wi * y[t + i - m]).sum()
-            }
-        })
+        .map(|t| if t < m || t + m >= n { y[t] } else { w.iter().enumerate().map(|(i, wi)| wi * y[t + i - m]).sum() })
         .collect()
 }
 
@@ -64,7 +58,11 @@ pub fn velocity(y: &[f64], ts: f64) -> Vec<f64> {
         .map(|t| {
             let a = t.saturating_sub(m);
             let b = (t + m).min(n - 1);
-            if b > a { (y[b] - y[a]) / ((b - a) as f64 * ts) } else { 0.0 }
+            if b > a {
+                (y[b] - y[a]) / ((b - a) as f64 * ts)
+            } else {
+                0.0
+            }
         })
         .collect()
 }

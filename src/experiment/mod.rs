@@ -103,7 +103,13 @@ pub fn record_identification(cfg: &ExperimentConfig) -> Result<Recording, Experi
 }
 
 /// One step run of `ctrl` (reset first) on the rig with the given load.
-pub fn step_run(cfg: &ExperimentConfig, ctrl: &Controller, mode: Mode, load_kg: f64, distance_m: f64) -> Result<StepRun, ExperimentError> {
+pub fn step_run(
+    cfg: &ExperimentConfig,
+    ctrl: &Controller,
+    mode: Mode,
+    load_kg: f64,
+    distance_m: f64,
+) -> Result<StepRun, ExperimentError> {
     let rig_cfg = RigConfig { load_kg, ..cfg.rig.clone() };
     // Same noise seed for every run: the runs differ only by what is compared.
     let mut rig = Rig::new(&rig_cfg, &Effects::none(), cfg.seed.wrapping_add(1000))?;
@@ -117,7 +123,10 @@ pub fn step_run(cfg: &ExperimentConfig, ctrl: &Controller, mode: Mode, load_kg: 
 }
 
 /// Run the whole experiment. `progress(done, total, what)` is called as work completes.
-pub fn run(cfg: &ExperimentConfig, progress: &(dyn Fn(usize, usize, &str) + Sync)) -> Result<ExperimentResult, ExperimentError> {
+pub fn run(
+    cfg: &ExperimentConfig,
+    progress: &(dyn Fn(usize, usize, &str) + Sync),
+) -> Result<ExperimentResult, ExperimentError> {
     let total = 2 + 3 + cfg.loads_kg.len() * cfg.distances_m.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = |what: &str| progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total, what);

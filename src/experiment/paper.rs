@@ -23,10 +23,34 @@ pub const DISTANCES_MM: [f64; 4] = [25.0, 50.0, 100.0, 200.0];
 /// (Table 1's 23.5 kg rise time reads 0.8 s in the extracted text, larger than its settling time;
 /// it is kept as printed.)
 pub const SWEEP: [[PaperRow; 5]; 4] = [
-    [row(0.24, 0.51, 0.67, 0.0), row(0.23, 0.66, 0.99, 0.0), row(0.18, 0.61, 0.48, 0.0), row(0.17, 0.49, 0.97, 0.0), row(0.8, 0.49, 0.59, 16.0)],
-    [row(0.30, 0.72, 1.04, 0.0), row(0.32, 0.54, 0.48, 0.0), row(0.37, 0.69, 0.81, 0.0), row(0.26, 0.69, 0.81, 0.0), row(0.19, 0.70, 3.01, 12.0)],
-    [row(0.41, 0.78, 0.46, 0.0), row(0.41, 0.82, 0.46, 0.0), row(0.44, 0.82, 0.81, 0.0), row(0.48, 0.82, 0.81, 2.7), row(0.21, 1.55, 3.01, 16.9)],
-    [row(0.34, 0.81, 0.51, 0.0), row(0.50, 0.86, 0.77, 0.0), row(0.50, 1.04, 1.43, 0.0), row(0.52, 1.05, 1.13, 0.0), row(0.54, 1.04, 1.33, 3.05)],
+    [
+        row(0.24, 0.51, 0.67, 0.0),
+        row(0.23, 0.66, 0.99, 0.0),
+        row(0.18, 0.61, 0.48, 0.0),
+        row(0.17, 0.49, 0.97, 0.0),
+        row(0.8, 0.49, 0.59, 16.0),
+    ],
+    [
+        row(0.30, 0.72, 1.04, 0.0),
+        row(0.32, 0.54, 0.48, 0.0),
+        row(0.37, 0.69, 0.81, 0.0),
+        row(0.26, 0.69, 0.81, 0.0),
+        row(0.19, 0.70, 3.01, 12.0),
+    ],
+    [
+        row(0.41, 0.78, 0.46, 0.0),
+        row(0.41, 0.82, 0.46, 0.0),
+        row(0.44, 0.82, 0.81, 0.0),
+        row(0.48, 0.82, 0.81, 2.7),
+        row(0.21, 1.55, 3.01, 16.9),
+    ],
+    [
+        row(0.34, 0.81, 0.51, 0.0),
+        row(0.50, 0.86, 0.77, 0.0),
+        row(0.50, 1.04, 1.43, 0.0),
+        row(0.52, 1.05, 1.13, 0.0),
+        row(0.54, 1.04, 1.33, 3.05),
+    ],
 ];
 
 /// Section 4.1, the 100 mm comparison. Published directly: FFIDZ sse 0.46 mm, rise 0.21 s, settling
@@ -46,7 +70,8 @@ pub const COMPARISON_FFIDZ: PaperComparison =
 pub const COMPARISON_NGIDZ: PaperComparison =
     PaperComparison { rise_s: Some(0.21 / (1.0 - 0.635)), settling_s: Some(0.49 / (1.0 - 0.422)), sse_mm: Some(2.43) };
 /// sse derived from the 96.9 % reduction: 0.46/(1−0.969).
-pub const COMPARISON_PP: PaperComparison = PaperComparison { rise_s: None, settling_s: None, sse_mm: Some(0.46 / (1.0 - 0.969)) };
+pub const COMPARISON_PP: PaperComparison =
+    PaperComparison { rise_s: None, settling_s: None, sse_mm: Some(0.46 / (1.0 - 0.969)) };
 
 #[cfg(test)]
 mod tests {

@@ -17,8 +17,16 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 pub fn comparison_table(res: &ExperimentResult) -> String {
     let mut s = String::new();
     let d_mm = res.comparison.first().map(|r| r.distance_m * 1000.0).unwrap_or(100.0);
-    let _ = writeln!(s, "Controller comparison, {d_mm:.0} mm step at {} kg (ours | paper)", res.comparison.first().map(|r| r.load_kg).unwrap_or(0.0));
-    let _ = writeln!(s, "{:<7} {:>15} {:>17} {:>19} {:>15}", "", "Rise time (s)", "Settling time (s)", "Steady-state (mm)", "Overshoot (%)");
+    let _ = writeln!(
+        s,
+        "Controller comparison, {d_mm:.0} mm step at {} kg (ours | paper)",
+        res.comparison.first().map(|r| r.load_kg).unwrap_or(0.0)
+    );
+    let _ = writeln!(
+        s,
+        "{:<7} {:>15} {:>17} {:>19} {:>15}",
+        "", "Rise time (s)", "Settling time (s)", "Steady-state (mm)", "Overshoot (%)"
+    );
     for run in &res.comparison {
         let p: PaperComparison = match run.mode {
             Mode::Pp => paper::COMPARISON_PP,
@@ -59,7 +67,11 @@ pub fn sweep_table(res: &ExperimentResult, distance_m: f64) -> String {
     let d_mm = distance_m * 1000.0;
     let di = paper::DISTANCES_MM.iter().position(|&d| (d - d_mm).abs() < 1e-6);
     let _ = writeln!(s, "FFIDZ, {d_mm:.0} mm position distance at varying load (ours | paper)");
-    let _ = writeln!(s, "{:<8} {:>15} {:>17} {:>19} {:>15}", "Criteria", "Rise time (s)", "Settling time (s)", "Steady-state (mm)", "Overshoot (%)");
+    let _ = writeln!(
+        s,
+        "{:<8} {:>15} {:>17} {:>19} {:>15}",
+        "Criteria", "Rise time (s)", "Settling time (s)", "Steady-state (mm)", "Overshoot (%)"
+    );
     for run in res.sweep.iter().filter(|r| (r.distance_m - distance_m).abs() < 1e-9) {
         let p: Option<PaperRow> = di.and_then(|di| {
             paper::LOADS_KG.iter().position(|&l| (l - run.load_kg).abs() < 1e-6).map(|li| paper::SWEEP[di][li])
@@ -103,10 +115,13 @@ fn trace_name(run: &StepRun) -> String {
 fn chart_of_runs(title: &str, runs: &[(&str, &StepRun)], path: &Path) -> Result<(), crate::plot::PlotError> {
     let mm: Vec<(String, Vec<f64>, Vec<f64>)> = runs
         .iter()
-        .map(|(label, r)| (label.to_string(), r.recording.time.clone(), r.recording.y.iter().map(|v| v * 1000.0).collect()))
+        .map(|(label, r)| {
+            (label.to_string(), r.recording.time.clone(), r.recording.y.iter().map(|v| v * 1000.0).collect())
+        })
         .collect();
     let mut chart = Chart::new(title, "time (s)", "position (mm)");
-    let reference: Option<Vec<f64>> = runs.first().and_then(|(_, r)| r.recording.r.as_ref()).map(|r| r.iter().map(|v| v * 1000.0).collect());
+    let reference: Option<Vec<f64>> =
+        runs.first().and_then(|(_, r)| r.recording.r.as_ref()).map(|r| r.iter().map(|v| v * 1000.0).collect());
     if let (Some(rr), Some((_, first))) = (reference.as_ref(), runs.first()) {
         chart = chart.line("reference", &first.recording.time, rr);
     }
@@ -149,7 +164,11 @@ pub fn write(res: &ExperimentResult, dir: &Path) -> anyhow::Result<Vec<String>> 
         let labels: Vec<String> = runs.iter().map(|r| format!("{} kg", r.load_kg)).collect();
         let labelled: Vec<(&str, &StepRun)> = labels.iter().map(String::as_str).zip(runs.iter().copied()).collect();
         let name = format!("fig{}_{:.0}mm_loads.png", 6 + i, d * 1000.0);
-        chart_of_runs(&format!("Fig. {}: FFIDZ, {:.0} mm at varying load", 6 + i, d * 1000.0), &labelled, &dir.join(&name))?;
+        chart_of_runs(
+            &format!("Fig. {}: FFIDZ, {:.0} mm at varying load", 6 + i, d * 1000.0),
+            &labelled,
+            &dir.join(&name),
+        )?;
         put(&name);
     }
     Ok(files)

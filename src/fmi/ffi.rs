@@ -211,7 +211,9 @@ fn with(c: fmi2Component, func: &str, f: impl FnOnce(&mut Component) -> fmi2Stat
 #[cold]
 #[inline(never)]
 fn not_live(func: &str, c: fmi2Component) -> fmi2Status {
-    stderr_line(format_args!("{func}: {c:p} is not a live instance of this FMU (never instantiated, or already freed)"));
+    stderr_line(format_args!(
+        "{func}: {c:p} is not a live instance of this FMU (never instantiated, or already freed)"
+    ));
     fmi2Status::Error
 }
 
@@ -308,7 +310,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
             return std::ptr::null_mut();
         }
         // Read the logger as a nullable pointer of the header's (variadic) type: a host may pass NULL.
-        let callback: Option<VariadicLogger> = std::ptr::read((&raw const (*functions).logger) as *const Option<VariadicLogger>);
+        let callback: Option<VariadicLogger> =
+            std::ptr::read((&raw const (*functions).logger) as *const Option<VariadicLogger>);
         let env = (*functions).componentEnvironment;
         let name = text(instanceName).unwrap_or_default();
         let log = Logger::new(callback, env, if name.is_empty() { "?" } else { &name }, loggingOn != 0);
@@ -329,14 +332,19 @@ pub unsafe extern "C" fn fmi2Instantiate(
             return std::ptr::null_mut();
         };
         let Some(entry) = crate::fmus::MODELS.iter().find(|m| (m.guid)() == guid) else {
-            let known: Vec<String> = crate::fmus::MODELS.iter().map(|m| format!("{} {}", (m.info)().identifier, (m.guid)())).collect();
+            let known: Vec<String> =
+                crate::fmus::MODELS.iter().map(|m| format!("{} {}", (m.info)().identifier, (m.guid)())).collect();
             log.error(&format!(
                 "fmi2Instantiate: GUID {guid} matches none of the models in this binary ({}): the modelDescription.xml does not belong to this binary",
                 known.join(", ")
             ));
             return std::ptr::null_mut();
         };
-        let comp = Box::new(Component { fmu: (entry.create)(log), model: Concrete::of((entry.type_id)()), states: Vec::new() });
+        let comp = Box::new(Component {
+            fmu: (entry.create)(log),
+            model: Concrete::of((entry.type_id)()),
+            states: Vec::new(),
+        });
         let ptr = Box::into_raw(comp) as fmi2Component;
         register(ptr);
         ptr
@@ -354,7 +362,9 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     }
     let removed = unregister(c);
     if !removed {
-        stderr_line(format_args!("fmi2FreeInstance: {c:p} is not a live instance of this FMU (already freed?); ignored"));
+        stderr_line(format_args!(
+            "fmi2FreeInstance: {c:p} is not a live instance of this FMU (already freed?); ignored"
+        ));
         return;
     }
     let _ = catch_unwind(AssertUnwindSafe(|| {
@@ -443,37 +453,72 @@ unsafe fn setter<T>(
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Real) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Real,
+) -> fmi2Status {
     getter(c, "fmi2GetReal", vr, nvr, value, |c, v, o| hot!(c, |f| f.get_real(v, o)))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Integer) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
     getter(c, "fmi2GetInteger", vr, nvr, value, |c, v, o| c.fmu.get_integer(v, o))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Boolean) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
     getter(c, "fmi2GetBoolean", vr, nvr, value, |c, v, o| c.fmu.get_boolean(v, o))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Real) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Real,
+) -> fmi2Status {
     setter(c, "fmi2SetReal", vr, nvr, value, |c, v, x| hot!(c, |f| f.set_real(v, x)))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Integer) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Integer,
+) -> fmi2Status {
     setter(c, "fmi2SetInteger", vr, nvr, value, |c, v, x| c.fmu.set_integer(v, x))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Boolean) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Boolean,
+) -> fmi2Status {
     setter(c, "fmi2SetBoolean", vr, nvr, value, |c, v, x| c.fmu.set_boolean(v, x))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2String) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2String,
+) -> fmi2Status {
     let func = "fmi2GetString";
     with(c, func, |comp| {
         let Some(vr) = slice(vr, nvr) else { return null_arg(comp, func, "vr", nvr) };
@@ -485,7 +530,12 @@ pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueRef
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SetString(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2String) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2String,
+) -> fmi2Status {
     let func = "fmi2SetString";
     with(c, func, |comp| {
         let Some(vr) = slice(vr, nvr) else { return null_arg(comp, func, "vr", nvr) };
@@ -537,7 +587,9 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstat
             return null_arg(comp, func, "FMUstate", 1);
         }
         if !known_state(comp, FMUstate) {
-            return comp.fmu.fail(func, "FMUstate is not an FMU state of this instance (freed, or from another instance)");
+            return comp
+                .fmu
+                .fail(func, "FMUstate is not an FMU state of this instance (freed, or from another instance)");
         }
         let snap: &dyn Any = (*(FMUstate as *mut StateBox)).snapshot.as_ref();
         comp.fmu.set_fmu_state(snap)
@@ -579,7 +631,11 @@ unsafe fn serialized(comp: &mut Component, func: &str, s: fmi2FMUstate) -> Resul
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, FMUstate: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+    c: fmi2Component,
+    FMUstate: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
     let func = "fmi2SerializedFMUstateSize";
     with(c, func, |comp| {
         if size.is_null() {
@@ -772,12 +828,20 @@ pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: StatusKindArg, v
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, s: StatusKindArg, value: *mut fmi2Integer) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetIntegerStatus(
+    c: fmi2Component,
+    s: StatusKindArg,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
     status_query(c, "fmi2GetIntegerStatus", s, value, |_, _| None)
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, s: StatusKindArg, value: *mut fmi2Boolean) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetBooleanStatus(
+    c: fmi2Component,
+    s: StatusKindArg,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
     // The slave never asks to end the simulation.
     status_query(c, "fmi2GetBooleanStatus", s, value, |_, k| (k == TERMINATED).then_some(0))
 }

@@ -56,11 +56,9 @@ fn decode(v: Value) -> Result<Value, String> {
             Number::from_f64(x).map(Value::Number).ok_or_else(|| "corrupt FMU state: non-finite float".to_string())
         }
         Value::Array(a) => a.into_iter().map(decode).collect::<Result<Vec<_>, _>>().map(Value::Array),
-        Value::Object(m) => m
-            .into_iter()
-            .map(|(k, v)| decode(v).map(|v| (k, v)))
-            .collect::<Result<Map<_, _>, _>>()
-            .map(Value::Object),
+        Value::Object(m) => {
+            m.into_iter().map(|(k, v)| decode(v).map(|v| (k, v))).collect::<Result<Map<_, _>, _>>().map(Value::Object)
+        }
         other => Ok(other),
     }
 }

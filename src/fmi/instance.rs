@@ -165,7 +165,8 @@ impl Slot {
             access: v.kind.access(),
             causality: v.causality,
             settable: v.is_settable(),
-            settable_running: v.is_settable() && (v.causality == Causality::Input || v.variability == Variability::Tunable),
+            settable_running: v.is_settable()
+                && (v.causality == Causality::Input || v.variability == Variability::Tunable),
             computed: is_computed(v.causality),
             parameter: v.causality == Causality::Parameter,
             lo,
@@ -254,7 +255,9 @@ impl<M: FmuModel> Instance<M> {
                 (ModelState::Instantiated, Call::DoStep | Call::Get) => {
                     " (call fmi2EnterInitializationMode and fmi2ExitInitializationMode first)"
                 }
-                (ModelState::Error, _) => " (after fmi2Error only getters, fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance are allowed)",
+                (ModelState::Error, _) => {
+                    " (after fmi2Error only getters, fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance are allowed)"
+                }
                 (ModelState::Fatal, _) => " (only fmi2FreeInstance is allowed)",
                 _ => "",
             };
@@ -363,7 +366,13 @@ impl<M: FmuModel> Instance<M> {
         }
     }
 
-    fn get_values(&mut self, func: &str, access: Access, vrs: &[u32], mut write: impl FnMut(usize, Value)) -> fmi2Status {
+    fn get_values(
+        &mut self,
+        func: &str,
+        access: Access,
+        vrs: &[u32],
+        mut write: impl FnMut(usize, Value),
+    ) -> fmi2Status {
         let r = (|| {
             self.guard(func, Call::Get)?;
             for (i, &vr) in vrs.iter().enumerate() {
@@ -387,7 +396,9 @@ impl<M: FmuModel> Instance<M> {
         }
         match self.core.state {
             ModelState::Instantiated | ModelState::InitializationMode => Ok(()),
-            ModelState::StepComplete if v.causality == Causality::Input || v.variability == Variability::Tunable => Ok(()),
+            ModelState::StepComplete if v.causality == Causality::Input || v.variability == Variability::Tunable => {
+                Ok(())
+            }
             ModelState::StepComplete => Err(format!(
                 "{} (vr {}) is a fixed parameter: it can only be set before fmi2ExitInitializationMode",
                 v.name, v.vr
@@ -580,7 +591,10 @@ impl<M: FmuModel> Instance<M> {
         }
         if let Some(stop) = self.core.stop_time {
             if now + n * ts > stop + tol_t {
-                return Err(format!("the step to t = {} s would pass the stop time {stop} s set by fmi2SetupExperiment", now + n * ts));
+                return Err(format!(
+                    "the step to t = {} s would pass the stop time {stop} s set by fmi2SetupExperiment",
+                    now + n * ts
+                ));
             }
         }
         Ok(n as u64)
@@ -673,7 +687,9 @@ impl<M: FmuModel> Fmu for Instance<M> {
             }
             self.core.start_time = start;
             self.core.stop_time = stop;
-            self.log.debug(|| format!("setup: start {start} s, stop {stop:?}, tolerance {tolerance:?} (unused by a discrete block)"));
+            self.log.debug(|| {
+                format!("setup: start {start} s, stop {stop:?}, tolerance {tolerance:?} (unused by a discrete block)")
+            });
             Ok(())
         })();
         self.finish(func, r)
@@ -681,7 +697,8 @@ impl<M: FmuModel> Fmu for Instance<M> {
 
     fn enter_initialization_mode(&mut self) -> fmi2Status {
         let func = "fmi2EnterInitializationMode";
-        let r = self.guard(func, Call::EnterInitializationMode).map(|_| self.core.state = ModelState::InitializationMode);
+        let r =
+            self.guard(func, Call::EnterInitializationMode).map(|_| self.core.state = ModelState::InitializationMode);
         self.finish(func, r)
     }
 

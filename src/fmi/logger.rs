@@ -11,7 +11,8 @@ use std::ffi::{c_char, CString};
 use fmi_rs::fmi2::types::{fmi2ComponentEnvironment, fmi2Status, fmi2String};
 
 /// The logger type of the official header: variadic, unlike the non-variadic alias in fmi-rs.
-pub type VariadicLogger = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+pub type VariadicLogger =
+    unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
 
 /// Log categories declared in every model description, with their descriptions.
 pub const CATEGORIES: &[(&str, &str)] = &[
@@ -43,7 +44,12 @@ pub struct Logger {
 
 impl Logger {
     /// `callback` may be None (the host gave no logger): then nothing is logged.
-    pub fn new(callback: Option<VariadicLogger>, env: fmi2ComponentEnvironment, instance_name: &str, logging_on: bool) -> Self {
+    pub fn new(
+        callback: Option<VariadicLogger>,
+        env: fmi2ComponentEnvironment,
+        instance_name: &str,
+        logging_on: bool,
+    ) -> Self {
         Logger {
             callback,
             env,
@@ -123,7 +129,14 @@ impl Logger {
         // SAFETY: the host gave us this logger for this instance; all strings are NUL-terminated
         // and live until the call returns; the format consumes exactly one string argument.
         unsafe {
-            cb(self.env, self.instance_name.as_ptr(), status, cat.as_ptr(), fmt.as_ptr() as *const c_char, msg.as_ptr());
+            cb(
+                self.env,
+                self.instance_name.as_ptr(),
+                status,
+                cat.as_ptr(),
+                fmt.as_ptr() as *const c_char,
+                msg.as_ptr(),
+            );
         }
     }
 }

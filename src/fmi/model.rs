@@ -58,7 +58,11 @@ impl ModelInfo {
 
     /// The item values of the enumeration type `name`.
     pub fn enum_items(&self, name: &str) -> Vec<i32> {
-        self.enum_types.iter().find(|t| t.name == name).map(|t| t.items.iter().map(|i| i.value).collect()).unwrap_or_default()
+        self.enum_types
+            .iter()
+            .find(|t| t.name == name)
+            .map(|t| t.items.iter().map(|i| i.value).collect())
+            .unwrap_or_default()
     }
 }
 

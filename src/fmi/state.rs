@@ -50,28 +50,72 @@ impl ModelState {
             Fatal => false,
             Instantiated => matches!(
                 call,
-                SetDebugLogging | SetupExperiment | EnterInitializationMode | Reset | Set | GetFmuState | SetFmuState
-                    | FreeFmuState | SerializeFmuState | SetRealInputDerivatives
+                SetDebugLogging
+                    | SetupExperiment
+                    | EnterInitializationMode
+                    | Reset
+                    | Set
+                    | GetFmuState
+                    | SetFmuState
+                    | FreeFmuState
+                    | SerializeFmuState
+                    | SetRealInputDerivatives
             ),
             InitializationMode => matches!(
                 call,
-                SetDebugLogging | ExitInitializationMode | Reset | Get | Set | GetFmuState | SetFmuState | FreeFmuState
-                    | SerializeFmuState | DirectionalDerivative | SetRealInputDerivatives
+                SetDebugLogging
+                    | ExitInitializationMode
+                    | Reset
+                    | Get
+                    | Set
+                    | GetFmuState
+                    | SetFmuState
+                    | FreeFmuState
+                    | SerializeFmuState
+                    | DirectionalDerivative
+                    | SetRealInputDerivatives
             ),
             StepComplete => matches!(
                 call,
-                SetDebugLogging | Terminate | Reset | Get | Set | GetFmuState | SetFmuState | FreeFmuState | SerializeFmuState
-                    | DirectionalDerivative | SetRealInputDerivatives | GetRealOutputDerivatives | DoStep | GetStatus
+                SetDebugLogging
+                    | Terminate
+                    | Reset
+                    | Get
+                    | Set
+                    | GetFmuState
+                    | SetFmuState
+                    | FreeFmuState
+                    | SerializeFmuState
+                    | DirectionalDerivative
+                    | SetRealInputDerivatives
+                    | GetRealOutputDerivatives
+                    | DoStep
+                    | GetStatus
             ),
             Terminated => matches!(
                 call,
-                SetDebugLogging | Reset | Get | GetFmuState | SetFmuState | FreeFmuState | SerializeFmuState
-                    | DirectionalDerivative | GetRealOutputDerivatives | GetStatus
+                SetDebugLogging
+                    | Reset
+                    | Get
+                    | GetFmuState
+                    | SetFmuState
+                    | FreeFmuState
+                    | SerializeFmuState
+                    | DirectionalDerivative
+                    | GetRealOutputDerivatives
+                    | GetStatus
             ),
             Error => matches!(
                 call,
-                SetDebugLogging | Reset | Get | GetFmuState | SetFmuState | FreeFmuState | SerializeFmuState
-                    | DirectionalDerivative | GetRealOutputDerivatives
+                SetDebugLogging
+                    | Reset
+                    | Get
+                    | GetFmuState
+                    | SetFmuState
+                    | FreeFmuState
+                    | SerializeFmuState
+                    | DirectionalDerivative
+                    | GetRealOutputDerivatives
             ),
         }
     }

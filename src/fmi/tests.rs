@@ -421,8 +421,10 @@ fn xml_lists_every_variable_and_the_model_structure() {
     assert!(x.contains(r#"fmiVersion="2.0""#));
     assert_eq!(x.matches("<ScalarVariable ").count(), 7);
     // s (index 2) depends on the input x (index 1); k2 (index 5) on k (index 3).
-    assert!(x.contains(r#"<Outputs>
-      <Unknown index="2" dependencies="1"/>"#));
+    assert!(x.contains(
+        r#"<Outputs>
+      <Unknown index="2" dependencies="1"/>"#
+    ));
     assert!(x.contains(r#"<Unknown index="5" dependencies="3"/>"#));
     assert!(x.contains(r#"<Unknown index="2"/>"#), "initial unknown s depends on everything");
     assert!(x.contains(r#"stepSize="0.1""#));

@@ -44,10 +44,20 @@ pub enum Value {
 /// The FMI base type of a variable, with its type-specific attributes.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Kind {
-    Real { unit: Option<&'static str>, display_unit: Option<&'static str>, min: Option<f64>, max: Option<f64> },
-    Integer { min: Option<i32>, max: Option<i32> },
+    Real {
+        unit: Option<&'static str>,
+        display_unit: Option<&'static str>,
+        min: Option<f64>,
+        max: Option<f64>,
+    },
+    Integer {
+        min: Option<i32>,
+        max: Option<i32>,
+    },
     /// An enumeration of a type declared in [`super::ModelInfo::enum_types`].
-    Enumeration { type_name: &'static str },
+    Enumeration {
+        type_name: &'static str,
+    },
     Boolean,
 }
 
@@ -147,42 +157,80 @@ impl Variable {
     }
 
     /// A fixed Real parameter with a start value (`unit` None = dimensionless).
-    pub fn parameter(vr: u32, name: impl Into<String>, start: f64, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+    pub fn parameter(
+        vr: u32,
+        name: impl Into<String>,
+        start: f64,
+        unit: Option<&'static str>,
+        description: impl Into<String>,
+    ) -> Self {
         let mut v = Self::new(vr, name, Self::real_kind(unit), Causality::Parameter, description);
         v.start = Some(Value::Real(start));
         v
     }
 
     /// A fixed Integer parameter.
-    pub fn integer_parameter(vr: u32, name: impl Into<String>, start: i32, min: i32, max: i32, description: impl Into<String>) -> Self {
-        let mut v = Self::new(vr, name, Kind::Integer { min: Some(min), max: Some(max) }, Causality::Parameter, description);
+    pub fn integer_parameter(
+        vr: u32,
+        name: impl Into<String>,
+        start: i32,
+        min: i32,
+        max: i32,
+        description: impl Into<String>,
+    ) -> Self {
+        let mut v =
+            Self::new(vr, name, Kind::Integer { min: Some(min), max: Some(max) }, Causality::Parameter, description);
         v.start = Some(Value::Integer(start));
         v
     }
 
     /// A fixed Enumeration parameter of a declared type.
-    pub fn enum_parameter(vr: u32, name: impl Into<String>, type_name: &'static str, start: i32, description: impl Into<String>) -> Self {
+    pub fn enum_parameter(
+        vr: u32,
+        name: impl Into<String>,
+        type_name: &'static str,
+        start: i32,
+        description: impl Into<String>,
+    ) -> Self {
         let mut v = Self::new(vr, name, Kind::Enumeration { type_name }, Causality::Parameter, description);
         v.start = Some(Value::Integer(start));
         v
     }
 
     /// A Real input (held constant over a communication step).
-    pub fn input(vr: u32, name: impl Into<String>, start: f64, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+    pub fn input(
+        vr: u32,
+        name: impl Into<String>,
+        start: f64,
+        unit: Option<&'static str>,
+        description: impl Into<String>,
+    ) -> Self {
         let mut v = Self::new(vr, name, Self::real_kind(unit), Causality::Input, description);
         v.start = Some(Value::Real(start));
         v
     }
 
     /// A Real discrete output computed by the model.
-    pub fn output(vr: u32, name: impl Into<String>, unit: Option<&'static str>, deps: Deps, description: impl Into<String>) -> Self {
+    pub fn output(
+        vr: u32,
+        name: impl Into<String>,
+        unit: Option<&'static str>,
+        deps: Deps,
+        description: impl Into<String>,
+    ) -> Self {
         let mut v = Self::new(vr, name, Self::real_kind(unit), Causality::Output, description);
         v.deps = deps;
         v
     }
 
     /// A Real parameter computed at initialisation from other parameters.
-    pub fn calculated(vr: u32, name: impl Into<String>, unit: Option<&'static str>, deps: Deps, description: impl Into<String>) -> Self {
+    pub fn calculated(
+        vr: u32,
+        name: impl Into<String>,
+        unit: Option<&'static str>,
+        deps: Deps,
+        description: impl Into<String>,
+    ) -> Self {
         let mut v = Self::new(vr, name, Self::real_kind(unit), Causality::CalculatedParameter, description);
         v.deps = deps;
         v
@@ -239,7 +287,10 @@ impl Variable {
                 if enum_items.contains(&i) {
                     Ok(())
                 } else {
-                    Err(format!("{} = {i} is not an item of enumeration {type_name} (items: {enum_items:?})", self.name))
+                    Err(format!(
+                        "{} = {i} is not an item of enumeration {type_name} (items: {enum_items:?})",
+                        self.name
+                    ))
                 }
             }
             (Kind::Boolean, Value::Boolean(_)) => Ok(()),
@@ -369,11 +420,20 @@ pub fn check_table(vars: &[Variable], enum_types: &[super::EnumType], units: &[&
         }
         if v.causality == Causality::Parameter && v.variability == Variability::Tunable {
             // A value set between steps would be stored but never rebuild the model.
-            return Err(format!("{}: tunable parameters are not supported (the model is built at initialisation)", v.name));
+            return Err(format!(
+                "{}: tunable parameters are not supported (the model is built at initialisation)",
+                v.name
+            ));
         }
-        let needs_start = matches!(v.initial, Some(Initial::Exact | Initial::Approx)) || v.causality == Causality::Input;
+        let needs_start =
+            matches!(v.initial, Some(Initial::Exact | Initial::Approx)) || v.causality == Causality::Input;
         if needs_start != v.start.is_some() {
-            return Err(format!("{}: start value {} but initial = {:?}", v.name, if v.start.is_some() { "given" } else { "missing" }, v.initial));
+            return Err(format!(
+                "{}: start value {} but initial = {:?}",
+                v.name,
+                if v.start.is_some() { "given" } else { "missing" },
+                v.initial
+            ));
         }
         match &v.kind {
             Kind::Enumeration { type_name } => {

@@ -161,7 +161,12 @@ fn join(ix: &[usize]) -> String {
 fn output_deps(info: &ModelInfo, v: &Variable) -> Vec<usize> {
     let inputs = |vr: u32| info.variable(vr).is_some_and(|o| o.causality == Causality::Input);
     let mut ix: Vec<usize> = match &v.deps {
-        Deps::All => info.variables.iter().filter(|o| o.causality == Causality::Input).filter_map(|o| index_of(info, o.vr)).collect(),
+        Deps::All => info
+            .variables
+            .iter()
+            .filter(|o| o.causality == Causality::Input)
+            .filter_map(|o| index_of(info, o.vr))
+            .collect(),
         Deps::Parameters => Vec::new(),
         Deps::Only(list) => list.iter().copied().filter(|&d| inputs(d)).filter_map(|d| index_of(info, d)).collect(),
     };
@@ -234,7 +239,14 @@ fn render(info: &ModelInfo, guid: &str) -> String {
             writeln!(x, r#"    <SimpleType name="{}" description="{}">"#, esc(t.name), esc(t.description)).ok();
             x.push_str("      <Enumeration>\n");
             for i in &t.items {
-                writeln!(x, r#"        <Item name="{}" value="{}" description="{}"/>"#, esc(i.name), i.value, esc(i.description)).ok();
+                writeln!(
+                    x,
+                    r#"        <Item name="{}" value="{}" description="{}"/>"#,
+                    esc(i.name),
+                    i.value,
+                    esc(i.description)
+                )
+                .ok();
             }
             x.push_str("      </Enumeration>\n    </SimpleType>\n");
         }
@@ -295,7 +307,8 @@ fn render(info: &ModelInfo, guid: &str) -> String {
         .iter()
         .filter(|v| {
             v.causality == Causality::CalculatedParameter
-                || (v.causality == Causality::Output && matches!(v.initial, Some(Initial::Approx | Initial::Calculated)))
+                || (v.causality == Causality::Output
+                    && matches!(v.initial, Some(Initial::Approx | Initial::Calculated)))
         })
         .filter_map(|v| index_of(info, v.vr).map(|i| (i, v)))
         .collect();

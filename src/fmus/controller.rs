@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::defaults;
 use super::params::{self, NA_MAX, NB_MAX, NK_MAX};
-use crate::control::{CompensatorParams, Controller, Pending, ControllerSpec, Mode, PoleSpec};
+use crate::control::{CompensatorParams, Controller, ControllerSpec, Mode, Pending, PoleSpec};
 use crate::fmi::{DefaultExperiment, Deps, EnumItem, EnumType, FmuModel, ModelError, ModelInfo, Values, Variable};
 
 pub const VR_R: u32 = 0;
@@ -64,19 +64,63 @@ impl FmuModel for EpaController {
         let mut variables = vec![
             Variable::input(VR_R, "r", 0.0, Some("m"), "Reference position r(t_k)"),
             Variable::input(VR_Y, "y", 0.0, Some("m"), "Measured piston position y(t_k)"),
-            Variable::output(VR_U, "u", Some("V"), Deps::All, "Valve command u(t_k), computed from r(t_k) and y(t_k) (direct feedthrough), limited to +-u_max"),
+            Variable::output(
+                VR_U,
+                "u",
+                Some("V"),
+                Deps::All,
+                "Valve command u(t_k), computed from r(t_k) and y(t_k) (direct feedthrough), limited to +-u_max",
+            ),
         ];
         variables.extend(params::model_variables(&model, ts));
         variables.extend([
-            Variable::enum_parameter(VR_MODE, "mode", "Mode", spec.mode as i32, "Which command is sent: PP, NGIDZ or FFIDZ (the default)"),
-            Variable::parameter(VR_ZETA, "poles.zeta", spec.poles.zeta, None, "Damping ratio of the dominant desired closed-loop pole pair")
-                .range(Some(0.0), None),
-            Variable::parameter(VR_WN, "poles.wn", spec.poles.wn, Some("rad/s"), "Natural frequency of the dominant pole pair (mapped by z = exp(s Ts)); other poles at the origin")
-                .range(Some(0.0), None),
-            Variable::parameter(VR_LC, "lc", spec.comp.lc, None, "FFIDZ feed-forward weight, 0 < lc <= 1 (limits chattering)").range(Some(0.0), Some(1.0)),
-            Variable::parameter(VR_E_SE, "e_se", spec.comp.e_se, Some("m"), "FFIDZ steady-state band: the feed-forward acts while |r - y| <= e_se")
-                .range(Some(0.0), None),
-            Variable::parameter(VR_U_MAX, "u_max", spec.u_max, Some("V"), "Command limit: u is clipped to [-u_max, u_max]").range(Some(0.0), None),
+            Variable::enum_parameter(
+                VR_MODE,
+                "mode",
+                "Mode",
+                spec.mode as i32,
+                "Which command is sent: PP, NGIDZ or FFIDZ (the default)",
+            ),
+            Variable::parameter(
+                VR_ZETA,
+                "poles.zeta",
+                spec.poles.zeta,
+                None,
+                "Damping ratio of the dominant desired closed-loop pole pair",
+            )
+            .range(Some(0.0), None),
+            Variable::parameter(
+                VR_WN,
+                "poles.wn",
+                spec.poles.wn,
+                Some("rad/s"),
+                "Natural frequency of the dominant pole pair (mapped by z = exp(s Ts)); other poles at the origin",
+            )
+            .range(Some(0.0), None),
+            Variable::parameter(
+                VR_LC,
+                "lc",
+                spec.comp.lc,
+                None,
+                "FFIDZ feed-forward weight, 0 < lc <= 1 (limits chattering)",
+            )
+            .range(Some(0.0), Some(1.0)),
+            Variable::parameter(
+                VR_E_SE,
+                "e_se",
+                spec.comp.e_se,
+                Some("m"),
+                "FFIDZ steady-state band: the feed-forward acts while |r - y| <= e_se",
+            )
+            .range(Some(0.0), None),
+            Variable::parameter(
+                VR_U_MAX,
+                "u_max",
+                spec.u_max,
+                Some("V"),
+                "Command limit: u is clipped to [-u_max, u_max]",
+            )
+            .range(Some(0.0), None),
         ]);
         for i in 0..=NF_MAX {
             variables.push(Variable::calculated(
@@ -96,7 +140,13 @@ impl FmuModel for EpaController {
                 format!("Coefficient of q^-{i} in G(q) of F u = H r - G y (0 beyond deg G = na - 1)"),
             ));
         }
-        variables.push(Variable::calculated(VR_H, "H", Some("V/m"), Deps::Parameters, "Reference gain H = T(1)/B(1) of F u = H r - G y (unit static gain r -> y)"));
+        variables.push(Variable::calculated(
+            VR_H,
+            "H",
+            Some("V/m"),
+            Deps::Parameters,
+            "Reference gain H = T(1)/B(1) of F u = H r - G y (unit static gain r -> y)",
+        ));
         ModelInfo {
             identifier: "EpaController",
             description: "2-DOF pole-placement controller (RST) with dead-zone compensation (PP, NGIDZ, FFIDZ) for an electro-pneumatic positioning axis".into(),
@@ -118,7 +168,8 @@ impl FmuModel for EpaController {
     fn initialize(values: &mut Values) -> Result<Self, ModelError> {
         let (model, ts) = params::read_model(values)?;
         let mode_i = values.integer(VR_MODE);
-        let mode = mode_of(mode_i).ok_or_else(|| ModelError::parameter("mode", format!("{mode_i} is not PP=1, NGIDZ=2 or FFIDZ=3")))?;
+        let mode = mode_of(mode_i)
+            .ok_or_else(|| ModelError::parameter("mode", format!("{mode_i} is not PP=1, NGIDZ=2 or FFIDZ=3")))?;
         let spec = ControllerSpec {
             poles: PoleSpec { zeta: values.real(VR_ZETA), wn: values.real(VR_WN) },
             mode,

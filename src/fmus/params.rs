@@ -51,24 +51,54 @@ pub fn model_variables(model: &Hammerstein, ts: f64) -> Vec<Variable> {
     ));
     let dz = &model.deadzone;
     v.push(
-        Variable::parameter(VR_B_L, "deadzone.b_l", dz.b_l, Some("V"), "Dead-zone left break point (<= 0): u_d = m_l (u - b_l) for u < b_l")
-            .range(None, Some(0.0)),
+        Variable::parameter(
+            VR_B_L,
+            "deadzone.b_l",
+            dz.b_l,
+            Some("V"),
+            "Dead-zone left break point (<= 0): u_d = m_l (u - b_l) for u < b_l",
+        )
+        .range(None, Some(0.0)),
     );
     v.push(
-        Variable::parameter(VR_B_R, "deadzone.b_r", dz.b_r, Some("V"), "Dead-zone right break point (>= 0): u_d = m_r (u - b_r) for u > b_r")
-            .range(Some(0.0), None),
+        Variable::parameter(
+            VR_B_R,
+            "deadzone.b_r",
+            dz.b_r,
+            Some("V"),
+            "Dead-zone right break point (>= 0): u_d = m_r (u - b_r) for u > b_r",
+        )
+        .range(Some(0.0), None),
     );
     v.push(
-        Variable::parameter(VR_M_L, "deadzone.m_l", dz.m_l, None, "Dead-zone left slope (> 0; normalisation (m_l + m_r)/2 = 1, gain in B)")
-            .range(Some(0.0), None),
+        Variable::parameter(
+            VR_M_L,
+            "deadzone.m_l",
+            dz.m_l,
+            None,
+            "Dead-zone left slope (> 0; normalisation (m_l + m_r)/2 = 1, gain in B)",
+        )
+        .range(Some(0.0), None),
     );
     v.push(
-        Variable::parameter(VR_M_R, "deadzone.m_r", dz.m_r, None, "Dead-zone right slope (> 0; normalisation (m_l + m_r)/2 = 1, gain in B)")
-            .range(Some(0.0), None),
+        Variable::parameter(
+            VR_M_R,
+            "deadzone.m_r",
+            dz.m_r,
+            None,
+            "Dead-zone right slope (> 0; normalisation (m_l + m_r)/2 = 1, gain in B)",
+        )
+        .range(Some(0.0), None),
     );
     v.push(
-        Variable::parameter(VR_TS, "Ts", ts, Some("s"), "Sample period; fmi2DoStep accepts Ts or a whole multiple of it")
-            .range(Some(1e-6), None),
+        Variable::parameter(
+            VR_TS,
+            "Ts",
+            ts,
+            Some("s"),
+            "Sample period; fmi2DoStep accepts Ts or a whole multiple of it",
+        )
+        .range(Some(1e-6), None),
     );
     v
 }

@@ -23,11 +23,29 @@ impl FmuModel for EpaPlant {
     fn info() -> ModelInfo {
         let (model, ts) = defaults::default_model();
         let mut variables = vec![
-            Variable::input(VR_U, "u", 0.0, Some("V"), "Valve command relative to the spool null, held over the communication step"),
-            Variable::output(VR_Y, "y", Some("m"), Deps::Only(vec![VR_Y0]), "Piston position y(t_k) at the current communication point (no direct feedthrough from u)"),
+            Variable::input(
+                VR_U,
+                "u",
+                0.0,
+                Some("V"),
+                "Valve command relative to the spool null, held over the communication step",
+            ),
+            Variable::output(
+                VR_Y,
+                "y",
+                Some("m"),
+                Deps::Only(vec![VR_Y0]),
+                "Piston position y(t_k) at the current communication point (no direct feedthrough from u)",
+            ),
         ];
         variables.extend(params::model_variables(&model, ts));
-        variables.push(Variable::parameter(VR_Y0, "y0", defaults::default_y0(), Some("m"), "Start position: the model starts at rest at y = y0"));
+        variables.push(Variable::parameter(
+            VR_Y0,
+            "y0",
+            defaults::default_y0(),
+            Some("m"),
+            "Start position: the model starts at rest at y = y0",
+        ));
         ModelInfo {
             identifier: "EpaPlant",
             description: "Hammerstein model of an electro-pneumatic positioning axis: asymmetric valve dead-zone followed by an ARX model".into(),

@@ -119,7 +119,10 @@ impl RandomSteps {
 pub enum Excitation {
     Multisine(Multisine),
     /// Sum of a multisine and random steps.
-    MultisineSteps { multisine: Multisine, steps: RandomSteps },
+    MultisineSteps {
+        multisine: Multisine,
+        steps: RandomSteps,
+    },
 }
 
 impl Excitation {

@@ -18,7 +18,9 @@ pub mod separable;
 
 pub use excitation::{record_closed_loop, Excitation, Multisine, PositionHold, RandomSteps, Tone};
 pub use fit::{free_run_from, nrmse_fit, nrmse_fit_all};
-pub use procedure::{identify, identify_signals, DeadZoneBounds, EndStops, IdentConfig, Identification, PredictionCost};
+pub use procedure::{
+    identify, identify_signals, DeadZoneBounds, EndStops, IdentConfig, Identification, PredictionCost,
+};
 pub use pso::{minimise, Boundary, PsoConfig, PsoResult};
 pub use rls::{lstsq, Rls};
 

@@ -181,10 +181,16 @@ fn sample_period(time: &[f64]) -> f64 {
 fn validate(cfg: &IdentConfig) -> Result<(), IdentError> {
     let cerr = |m: String| Err(IdentError::Config(m));
     if cfg.na < 1 || cfg.nb < 1 || cfg.nk < 1 || cfg.na > 16 || cfg.nb > 16 {
-        return cerr(format!("orders must satisfy 1 ≤ na ≤ 16, 1 ≤ nb ≤ 16, nk ≥ 1 (got na = {}, nb = {}, nk = {})", cfg.na, cfg.nb, cfg.nk));
+        return cerr(format!(
+            "orders must satisfy 1 ≤ na ≤ 16, 1 ≤ nb ≤ 16, nk ≥ 1 (got na = {}, nb = {}, nk = {})",
+            cfg.na, cfg.nb, cfg.nk
+        ));
     }
     if !(cfg.fit_fraction >= 0.2 && cfg.fit_fraction <= 0.95) {
-        return cerr(format!("fit fraction must be in [0.2, 0.95] to leave a validation tail (got {})", cfg.fit_fraction));
+        return cerr(format!(
+            "fit fraction must be in [0.2, 0.95] to leave a validation tail (got {})",
+            cfg.fit_fraction
+        ));
     }
     if cfg.k_step_horizon < 1 {
         return cerr("k-step horizon must be at least 1 sample".into());
@@ -194,7 +200,14 @@ fn validate(cfg: &IdentConfig) -> Result<(), IdentError> {
     }
     let b = &cfg.bounds;
     let ok = |(lo, hi): (f64, f64)| lo.is_finite() && hi.is_finite() && lo < hi;
-    if !(ok(b.b_l) && ok(b.b_r) && ok(b.asymmetry) && b.b_l.1 <= 0.0 && b.b_r.0 >= 0.0 && b.asymmetry.0 > -1.0 && b.asymmetry.1 < 1.0) {
+    if !(ok(b.b_l)
+        && ok(b.b_r)
+        && ok(b.asymmetry)
+        && b.b_l.1 <= 0.0
+        && b.b_r.0 >= 0.0
+        && b.asymmetry.0 > -1.0
+        && b.asymmetry.1 < 1.0)
+    {
         return cerr(format!("dead-zone bounds must satisfy b_l ≤ 0 ≤ b_r and −1 < α < 1 with lo < hi (got {b:?})"));
     }
     if let Some(s) = cfg.end_stops {
@@ -244,7 +257,9 @@ pub fn identify_signals(u: &[f64], y: &[f64], ts: f64, cfg: &IdentConfig) -> Res
     }
     let (umin, umax) = u.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
     if umax - umin <= 1e-9 * umax.abs().max(umin.abs()).max(1.0) {
-        return data(format!("no excitation: the input u is constant ({umin} V); identification needs a varying valve command"));
+        return data(format!(
+            "no excitation: the input u is constant ({umin} V); identification needs a varying valve command"
+        ));
     }
     if !(umin < 0.0 && umax > 0.0) {
         return data(format!(
@@ -318,9 +333,11 @@ pub fn identify_signals(u: &[f64], y: &[f64], ts: f64, cfg: &IdentConfig) -> Res
     let b = cfg.bounds;
     let pso = minimise(cost, &[b.b_l, b.b_r, b.asymmetry], &[], &cfg.pso)?;
     if !pso.best_cost.is_finite() {
-        return data("no dead-zone candidate gave a solvable least-squares problem: the input never leaves the \
+        return data(
+            "no dead-zone candidate gave a solvable least-squares problem: the input never leaves the \
                      dead-zone search range or the data carry no excitation"
-            .into());
+                .into(),
+        );
     }
     let dz = dead_zone(&pso.best);
 
@@ -373,7 +390,8 @@ pub fn identify_signals(u: &[f64], y: &[f64], ts: f64, cfg: &IdentConfig) -> Res
     let resid = &target - &phi * DVector::from_column_slice(&theta);
     let one_step_mse = resid.norm_squared() / m_rows;
     let arx = reg.to_arx(&theta)?;
-    let model = Hammerstein::new(dz, arx).map_err(|e| IdentError::Data(format!("identified model is not usable: {e}")))?;
+    let model =
+        Hammerstein::new(dz, arx).map_err(|e| IdentError::Data(format!("identified model is not usable: {e}")))?;
 
     // Figures on the held-out tail.
     let tail1: Vec<usize> = (fit_end..n).filter(|&t| row_ok[t]).collect();
@@ -396,7 +414,9 @@ pub fn identify_signals(u: &[f64], y: &[f64], ts: f64, cfg: &IdentConfig) -> Res
     let free_idx: Vec<usize> = (free_start..e).collect();
     let ff = nrmse_fit(y, &free, &free_idx).ok_or_else(|| tail_err("stretch for a free run"))?;
     if s != fit_end || e != n {
-        notes.push(format!("free-run figure on samples {free_start}..{e} (longest stretch of the tail clear of the end stops)"));
+        notes.push(format!(
+            "free-run figure on samples {free_start}..{e} (longest stretch of the tail clear of the end stops)"
+        ));
     }
     // A diverging free run gives −∞ or NaN, which JSON cannot hold: report a floor instead.
     let floor = |v: f64| if v.is_finite() { v.max(FIT_FLOOR) } else { FIT_FLOOR };

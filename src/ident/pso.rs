@@ -77,7 +77,9 @@ impl PsoConfig {
         }
         for (i, &(lo, hi)) in bounds.iter().enumerate() {
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return Err(IdentError::Config(format!("PSO bounds of dimension {i} are not a finite interval lo < hi: [{lo}, {hi}]")));
+                return Err(IdentError::Config(format!(
+                    "PSO bounds of dimension {i} are not a finite interval lo < hi: [{lo}, {hi}]"
+                )));
             }
         }
         if self.particles < 2 {
@@ -101,7 +103,12 @@ impl PsoConfig {
 
 /// Minimise `cost` over the box `bounds` (`(lo, hi)` per dimension). A cost of NaN counts as +∞.
 /// `initial` positions (clamped into the box) replace the first random particles, e.g. a guess.
-pub fn minimise<F>(cost: F, bounds: &[(f64, f64)], initial: &[Vec<f64>], cfg: &PsoConfig) -> Result<PsoResult, IdentError>
+pub fn minimise<F>(
+    cost: F,
+    bounds: &[(f64, f64)],
+    initial: &[Vec<f64>],
+    cfg: &PsoConfig,
+) -> Result<PsoResult, IdentError>
 where
     F: Fn(&[f64]) -> f64 + Sync,
 {
@@ -111,12 +118,9 @@ where
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let vmax: Vec<f64> = bounds.iter().map(|(lo, hi)| cfg.max_velocity_fraction * (hi - lo)).collect();
 
-    let mut x: Vec<Vec<f64>> = (0..np)
-        .map(|_| bounds.iter().map(|&(lo, hi)| rng.gen_range(lo..=hi)).collect())
-        .collect();
-    let mut v: Vec<Vec<f64>> = (0..np)
-        .map(|_| vmax.iter().map(|&vm| rng.gen_range(-vm..=vm)).collect())
-        .collect();
+    let mut x: Vec<Vec<f64>> =
+        (0..np).map(|_| bounds.iter().map(|&(lo, hi)| rng.gen_range(lo..=hi)).collect()).collect();
+    let mut v: Vec<Vec<f64>> = (0..np).map(|_| vmax.iter().map(|&vm| rng.gen_range(-vm..=vm)).collect()).collect();
     for (xi, guess) in x.iter_mut().zip(initial) {
         if guess.len() != d {
             return Err(IdentError::Config(format!("PSO initial guess has {} entries, expected {d}", guess.len())));
@@ -155,9 +159,8 @@ where
             for j in 0..d {
                 let r1: f64 = rng.gen();
                 let r2: f64 = rng.gen();
-                let mut vj = cfg.inertia * v[i][j]
-                    + cfg.c1 * r1 * (pbest[i][j] - x[i][j])
-                    + cfg.c2 * r2 * (gbest[j] - x[i][j]);
+                let mut vj =
+                    cfg.inertia * v[i][j] + cfg.c1 * r1 * (pbest[i][j] - x[i][j]) + cfg.c2 * r2 * (gbest[j] - x[i][j]);
                 vj = vj.clamp(-vmax[j], vmax[j]);
                 let (xj, vj) = keep_inside(x[i][j] + vj, vj, bounds[j], cfg.boundary);
                 x[i][j] = xj;

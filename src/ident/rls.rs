@@ -142,7 +142,9 @@ pub fn lstsq(phi: &DMatrix<f64>, y: &DVector<f64>) -> Result<DVector<f64>, Ident
     let r = qr.r();
     let rmax = (0..n).map(|i| r[(i, i)].abs()).fold(0.0, f64::max);
     if (0..n).any(|i| r[(i, i)].abs() <= rmax * 1e-12) || rmax == 0.0 {
-        return Err(IdentError::Data("least squares: regressor matrix is rank deficient (not enough excitation)".into()));
+        return Err(IdentError::Data(
+            "least squares: regressor matrix is rank deficient (not enough excitation)".into(),
+        ));
     }
     let qty = qr.q().transpose() * y;
     let z = r

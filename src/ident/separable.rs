@@ -81,12 +81,24 @@ impl DzRegression {
 
     /// Set up the regression of `y` on `u` over the target samples `rows` (each ≥ [`Self::first_row`]),
     /// deviations taken from `y0`.
-    pub fn new(u: &[f64], y: &[f64], y0: f64, rows: Vec<usize>, na: usize, nb: usize, nk: usize) -> Result<Self, IdentError> {
+    pub fn new(
+        u: &[f64],
+        y: &[f64],
+        y0: f64,
+        rows: Vec<usize>,
+        na: usize,
+        nb: usize,
+        nk: usize,
+    ) -> Result<Self, IdentError> {
         if na < 1 || nb < 1 || nk < 1 {
-            return Err(IdentError::Config(format!("ARX orders must satisfy na ≥ 1, nb ≥ 1, nk ≥ 1 (got {na}, {nb}, {nk})")));
+            return Err(IdentError::Config(format!(
+                "ARX orders must satisfy na ≥ 1, nb ≥ 1, nk ≥ 1 (got {na}, {nb}, {nk})"
+            )));
         }
         if na > 16 || nb > 16 {
-            return Err(IdentError::Config(format!("ARX orders above 16 are not supported (got na = {na}, nb = {nb})")));
+            return Err(IdentError::Config(format!(
+                "ARX orders above 16 are not supported (got na = {na}, nb = {nb})"
+            )));
         }
         let first = Self::first_row(na, nb, nk);
         if u.len() != y.len() || rows.iter().any(|&t| t < first || t >= y.len()) {
@@ -224,10 +236,8 @@ impl DzRegression {
             // pair of input lags and contiguous run of rows.
             let lo = self.rows[0] - self.nk - (nb - 1);
             let hi = self.rows[self.rows.len() - 1] - self.nk + 1;
-            let ud: Vec<f64> = self.u[lo..hi]
-                .iter()
-                .map(|&v| mr * (v - br).max(0.0) + ml * (v - bl).min(0.0))
-                .collect();
+            let ud: Vec<f64> =
+                self.u[lo..hi].iter().map(|&v| mr * (v - br).max(0.0) + ml * (v - bl).min(0.0)).collect();
             for j in 0..nb {
                 for k in j + 1..nb {
                     let mut acc = 0.0;

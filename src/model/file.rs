@@ -89,8 +89,7 @@ impl ModelFile {
 
     pub fn from_json(text: &str) -> Result<Self, ModelError> {
         // Check format/version first so a file of another version gets that message, not a field error.
-        let raw: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| ModelError::Parse(e.to_string()))?;
+        let raw: serde_json::Value = serde_json::from_str(text).map_err(|e| ModelError::Parse(e.to_string()))?;
         let format = raw.get("format").and_then(|v| v.as_str()).unwrap_or("");
         if format != MODEL_FORMAT {
             return Err(ModelError::Invalid(format!(
@@ -116,14 +115,12 @@ impl ModelFile {
     }
 
     pub fn load(path: &Path) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ModelError::Io(format!("{}: {e}", path.display())))?;
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io(format!("{}: {e}", path.display())))?;
         Self::from_json(&text).map_err(|e| e.in_file(path))
     }
 
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
-        std::fs::write(path, self.to_json() + "\n")
-            .map_err(|e| ModelError::Io(format!("{}: {e}", path.display())))
+        std::fs::write(path, self.to_json() + "\n").map_err(|e| ModelError::Io(format!("{}: {e}", path.display())))
     }
 }
 

@@ -1,8 +1,8 @@
 //! Hammerstein model of the EPA: asymmetric dead-zone → ARX (DESIGN.md §2). Pure maths, no I/O
 //! except reading and writing the model document.
 
-pub mod augmented;
 mod arx;
+pub mod augmented;
 mod deadzone;
 mod file;
 mod hammerstein;

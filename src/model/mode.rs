@@ -200,7 +200,8 @@ mod tests {
     /// ARX's own roots (independent of how a moved ARX was built).
     fn dc(a: &Arx) -> f64 {
         let r = poly::roots(&a.a_poly()).unwrap();
-        let rest: C = r.iter().filter(|z| (*z - C::new(1.0, 0.0)).norm() > 1e-6).fold(C::new(1.0, 0.0), |p, z| p * (1.0 - z));
+        let rest: C =
+            r.iter().filter(|z| (*z - C::new(1.0, 0.0)).norm() > 1e-6).fold(C::new(1.0, 0.0), |p, z| p * (1.0 - z));
         a.b.iter().sum::<f64>() / rest.re
     }
 

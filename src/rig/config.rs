@@ -181,10 +181,7 @@ impl Default for RigConfig {
 impl RigConfig {
     /// The nominal rig carrying `load_kg` (the paper's experiment varies only the load).
     pub fn with_load(load_kg: f64) -> Self {
-        RigConfig {
-            load_kg,
-            ..RigConfig::default()
-        }
+        RigConfig { load_kg, ..RigConfig::default() }
     }
 
     /// Cap-side piston area A_a (m²).
@@ -269,10 +266,7 @@ impl RigConfig {
             ("stribeck_velocity_m_s", self.stribeck_velocity_m_s),
             ("guide_friction_coeff", self.guide_friction_coeff),
             ("guide_stiction_ratio", self.guide_stiction_ratio),
-            (
-                "guide_viscous_n_s_per_m_per_kg",
-                self.guide_viscous_n_s_per_m_per_kg,
-            ),
+            ("guide_viscous_n_s_per_m_per_kg", self.guide_viscous_n_s_per_m_per_kg),
             ("restitution", self.restitution),
             ("noise_std_m", self.noise_std_m),
             ("quantization_m", self.quantization_m),
@@ -309,10 +303,7 @@ impl RigConfig {
             ("viscous_n_s_per_m", self.viscous_n_s_per_m),
             ("coulomb_n", self.coulomb_n),
             ("guide_friction_coeff", self.guide_friction_coeff),
-            (
-                "guide_viscous_n_s_per_m_per_kg",
-                self.guide_viscous_n_s_per_m_per_kg,
-            ),
+            ("guide_viscous_n_s_per_m_per_kg", self.guide_viscous_n_s_per_m_per_kg),
             ("spool_time_constant_s", self.spool_time_constant_s),
             ("noise_std_m", self.noise_std_m),
             ("quantization_m", self.quantization_m),
@@ -323,59 +314,30 @@ impl RigConfig {
             }
         }
         if self.rod_m >= self.bore_m {
-            return Err(E::config(
-                "rod_m",
-                self.rod_m,
-                format!("must be smaller than bore_m = {}", self.bore_m),
-            ));
+            return Err(E::config("rod_m", self.rod_m, format!("must be smaller than bore_m = {}", self.bore_m)));
         }
         if self.supply_pa <= self.atmosphere_pa {
             return Err(E::config(
                 "supply_pa",
                 self.supply_pa,
-                format!(
-                    "must exceed atmosphere_pa = {} (absolute pressures)",
-                    self.atmosphere_pa
-                ),
+                format!("must exceed atmosphere_pa = {} (absolute pressures)", self.atmosphere_pa),
             ));
         }
-        for (name, v) in [
-            ("alpha_in", self.alpha_in),
-            ("alpha_out", self.alpha_out),
-            ("alpha", self.alpha),
-        ] {
+        for (name, v) in [("alpha_in", self.alpha_in), ("alpha_out", self.alpha_out), ("alpha", self.alpha)] {
             if !(1.0..=GAMMA_AIR).contains(&v) {
-                return Err(E::config(
-                    name,
-                    v,
-                    "polytropic exponent must lie in [1, 1.4] (isothermal … adiabatic)",
-                ));
+                return Err(E::config(name, v, "polytropic exponent must lie in [1, 1.4] (isothermal … adiabatic)"));
             }
         }
         if !(self.b_l < 0.0 && self.b_l > -self.u_max) {
-            return Err(E::config(
-                "b_l",
-                self.b_l,
-                format!("need -u_max < b_l < 0 (u_max = {})", self.u_max),
-            ));
+            return Err(E::config("b_l", self.b_l, format!("need -u_max < b_l < 0 (u_max = {})", self.u_max)));
         }
         if !(self.b_r > 0.0 && self.b_r < self.u_max) {
-            return Err(E::config(
-                "b_r",
-                self.b_r,
-                format!("need 0 < b_r < u_max (u_max = {})", self.u_max),
-            ));
+            return Err(E::config("b_r", self.b_r, format!("need 0 < b_r < u_max (u_max = {})", self.u_max)));
         }
         if !(0.0..1.0).contains(&self.critical_pressure_ratio) {
-            return Err(E::config(
-                "critical_pressure_ratio",
-                self.critical_pressure_ratio,
-                "must lie in [0, 1)",
-            ));
+            return Err(E::config("critical_pressure_ratio", self.critical_pressure_ratio, "must lie in [0, 1)"));
         }
-        if !(self.laminar_pressure_ratio > self.critical_pressure_ratio
-            && self.laminar_pressure_ratio < 1.0)
-        {
+        if !(self.laminar_pressure_ratio > self.critical_pressure_ratio && self.laminar_pressure_ratio < 1.0) {
             return Err(E::config(
                 "laminar_pressure_ratio",
                 self.laminar_pressure_ratio,
@@ -383,11 +345,7 @@ impl RigConfig {
             ));
         }
         if self.stiction_n < self.coulomb_n {
-            return Err(E::config(
-                "stiction_n",
-                self.stiction_n,
-                format!("must be ≥ coulomb_n = {}", self.coulomb_n),
-            ));
+            return Err(E::config("stiction_n", self.stiction_n, format!("must be ≥ coulomb_n = {}", self.coulomb_n)));
         }
         if self.guide_stiction_ratio < 1.0 {
             return Err(E::config(
@@ -397,49 +355,30 @@ impl RigConfig {
             ));
         }
         if !(0.0..1.0).contains(&self.restitution) {
-            return Err(E::config(
-                "restitution",
-                self.restitution,
-                "must lie in [0, 1)",
-            ));
+            return Err(E::config("restitution", self.restitution, "must lie in [0, 1)"));
         }
         let n = self.ts / self.dt_internal_s;
         if n < 1.0 - 1e-9 || (n - n.round()).abs() > 1e-6 * n.max(1.0) {
             return Err(E::config(
                 "dt_internal_s",
                 self.dt_internal_s,
-                format!(
-                    "must divide ts = {} into a whole number of internal steps",
-                    self.ts
-                ),
+                format!("must divide ts = {} into a whole number of internal steps", self.ts),
             ));
         }
         if !(0.0..=self.stroke_m).contains(&self.x0_m) || !self.x0_m.is_finite() {
-            return Err(E::config(
-                "x0_m",
-                self.x0_m,
-                format!("must lie in [0, stroke_m = {}]", self.stroke_m),
-            ));
+            return Err(E::config("x0_m", self.x0_m, format!("must lie in [0, stroke_m = {}]", self.stroke_m)));
         }
         for (name, p) in [("p_a0_pa", self.p_a0_pa), ("p_b0_pa", self.p_b0_pa)] {
             if let Some(p) = p {
                 if !(p.is_finite() && p >= self.atmosphere_pa && p <= self.supply_pa) {
-                    return Err(E::config(
-                        name,
-                        p,
-                        "initial pressure must lie in [atmosphere_pa, supply_pa]",
-                    ));
+                    return Err(E::config(name, p, "initial pressure must lie in [atmosphere_pa, supply_pa]"));
                 }
             }
         }
         let (pa, pb) = self.initial_pressures();
         for (name, p) in [("p_a0_pa", pa), ("p_b0_pa", pb)] {
             if !(p >= self.atmosphere_pa * (1.0 - 1e-9) && p <= self.supply_pa * (1.0 + 1e-9)) {
-                return Err(E::config(
-                    name,
-                    p,
-                    "the balancing initial pressure falls outside [atmosphere, supply]",
-                ));
+                return Err(E::config(name, p, "the balancing initial pressure falls outside [atmosphere, supply]"));
             }
         }
         self.check_step(0.0, 1.0, self.piston_mass_kg, 0.0)
@@ -447,13 +386,7 @@ impl RigConfig {
 
     /// Stability of the fixed step for the given extra dead volume, conductance gain, smallest
     /// moving mass and extra spring stiffness (effects can change all four).
-    pub(crate) fn check_step(
-        &self,
-        extra_volume: f64,
-        c_gain: f64,
-        m_min: f64,
-        k_extra: f64,
-    ) -> Result<(), RigError> {
+    pub(crate) fn check_step(&self, extra_volume: f64, c_gain: f64, m_min: f64, k_extra: f64) -> Result<(), RigError> {
         let h = self.dt_internal_s;
         let lam = self.stiffest_pressure_rate(extra_volume, c_gain);
         if h * lam > 1.0 {
@@ -475,10 +408,7 @@ impl RigConfig {
             return Err(RigError::config(
                 "dt_internal_s",
                 h,
-                format!(
-                    "too coarse for the stiffest mechanical mode (ω·h = {:.3} > 0.2)",
-                    omega * h
-                ),
+                format!("too coarse for the stiffest mechanical mode (ω·h = {:.3} > 0.2)", omega * h),
             ));
         }
         Ok(())
@@ -491,18 +421,12 @@ mod tests {
 
     #[test]
     fn guide_friction_fields_are_checked_by_name() {
-        let bad = RigConfig {
-            guide_stiction_ratio: 0.9,
-            ..RigConfig::default()
-        };
+        let bad = RigConfig { guide_stiction_ratio: 0.9, ..RigConfig::default() };
         match bad.validate() {
             Err(RigError::Config { field, .. }) => assert_eq!(field, "guide_stiction_ratio"),
             other => panic!("expected a guide_stiction_ratio error, got {other:?}"),
         }
-        let bad = RigConfig {
-            guide_viscous_n_s_per_m_per_kg: -1.0,
-            ..RigConfig::default()
-        };
+        let bad = RigConfig { guide_viscous_n_s_per_m_per_kg: -1.0, ..RigConfig::default() };
         match bad.validate() {
             Err(RigError::Config { field, .. }) => {
                 assert_eq!(field, "guide_viscous_n_s_per_m_per_kg")

@@ -163,24 +163,14 @@ impl Effects {
             self.sensor_drift.is_some(),
             self.end_stop.is_some(),
         ];
-        VOCABULARY
-            .iter()
-            .zip(on)
-            .filter(|(_, o)| *o)
-            .map(|(n, _)| *n)
-            .collect()
+        VOCABULARY.iter().zip(on).filter(|(_, o)| *o).map(|(n, _)| *n).collect()
     }
 
     /// Apply one `name=value` assignment (CLI form). Scalars take a number in the effect's unit;
     /// `load_change=AT_S:DELTA_KG`; `end_stop=POSITION_M[:upper|lower[:STIFFNESS_N_PER_M]]`.
     pub fn parse_assignment(&mut self, text: &str) -> Result<(), RigError> {
-        let err = |reason: String| RigError::Parse {
-            text: text.to_string(),
-            reason,
-        };
-        let (name, value) = text
-            .split_once('=')
-            .ok_or_else(|| err("expected `name=value`".into()))?;
+        let err = |reason: String| RigError::Parse { text: text.to_string(), reason };
+        let (name, value) = text.split_once('=').ok_or_else(|| err("expected `name=value`".into()))?;
         let name = name.trim();
         let value = value.trim();
         let num = |s: &str| -> Result<f64, RigError> {
@@ -201,13 +191,9 @@ impl Effects {
             "direction_asymmetry" => self.direction_asymmetry = Some(num(value)?),
             "air_compressibility" => self.air_compressibility = Some(num(value)?),
             "load_change" => {
-                let (at, delta) = value
-                    .split_once(':')
-                    .ok_or_else(|| err("expected `load_change=AT_S:DELTA_KG`".into()))?;
-                self.load_change = Some(LoadChange {
-                    at_s: num(at)?,
-                    delta_kg: num(delta)?,
-                });
+                let (at, delta) =
+                    value.split_once(':').ok_or_else(|| err("expected `load_change=AT_S:DELTA_KG`".into()))?;
+                self.load_change = Some(LoadChange { at_s: num(at)?, delta_kg: num(delta)? });
             }
             "end_stop" => {
                 let mut parts = value.split(':');
@@ -215,26 +201,19 @@ impl Effects {
                 let side = match parts.next().map(str::trim) {
                     None | Some("upper") => StopSide::Upper,
                     Some("lower") => StopSide::Lower,
-                    Some(s) => {
-                        return Err(err(format!("side `{s}` is neither `upper` nor `lower`")))
-                    }
+                    Some(s) => return Err(err(format!("side `{s}` is neither `upper` nor `lower`"))),
                 };
                 let mut stop = SoftStop::new(pos, side);
                 if let Some(k) = parts.next() {
                     stop.stiffness_n_per_m = num(k)?;
                 }
                 if parts.next().is_some() {
-                    return Err(err(
-                        "expected `end_stop=POSITION_M[:upper|lower[:STIFFNESS]]`".into(),
-                    ));
+                    return Err(err("expected `end_stop=POSITION_M[:upper|lower[:STIFFNESS]]`".into()));
                 }
                 self.end_stop = Some(stop);
             }
             other => {
-                return Err(err(format!(
-                    "unknown effect `{other}`; known: {}, sensor_backlash",
-                    VOCABULARY.join(", ")
-                )))
+                return Err(err(format!("unknown effect `{other}`; known: {}, sensor_backlash", VOCABULARY.join(", "))))
             }
         }
         Ok(())
@@ -252,11 +231,7 @@ impl Effects {
         };
         if let Some(f) = self.coulomb_friction {
             if finite("coulomb_friction", f)? < 0.0 {
-                return Err(E::effect(
-                    "coulomb_friction",
-                    f,
-                    "extra friction force must be ≥ 0 N",
-                ));
+                return Err(E::effect("coulomb_friction", f, "extra friction force must be ≥ 0 N"));
             }
         }
         if let Some(d) = self.dead_time {
@@ -276,20 +251,12 @@ impl Effects {
         }
         if let Some(w) = self.backlash {
             if !(0.0..=0.1 * cfg.stroke_m).contains(&finite("backlash", w)?) {
-                return Err(E::effect(
-                    "backlash",
-                    w,
-                    "play width must lie in [0, 10 % of the stroke] m",
-                ));
+                return Err(E::effect("backlash", w, "play width must lie in [0, 10 % of the stroke] m"));
             }
         }
         if let Some(w) = self.sensor_backlash {
             if !(0.0..=0.02 * cfg.stroke_m).contains(&finite("sensor_backlash", w)?) {
-                return Err(E::effect(
-                    "sensor_backlash",
-                    w,
-                    "play width must lie in [0, 2 % of the stroke] m",
-                ));
+                return Err(E::effect("sensor_backlash", w, "play width must lie in [0, 2 % of the stroke] m"));
             }
         }
         if let Some(r) = self.supply_pressure_drift {
@@ -303,10 +270,7 @@ impl Effects {
                 return Err(E::effect(
                     "load_change",
                     lc.delta_kg,
-                    format!(
-                        "`delta_kg` would make the load negative (load_kg = {})",
-                        cfg.load_kg
-                    ),
+                    format!("`delta_kg` would make the load negative (load_kg = {})", cfg.load_kg),
                 ));
             }
         }
@@ -315,20 +279,12 @@ impl Effects {
         }
         if let Some(g) = self.direction_asymmetry {
             if !(finite("direction_asymmetry", g)? > 0.0 && g <= 4.0) {
-                return Err(E::effect(
-                    "direction_asymmetry",
-                    g,
-                    "conductance gain must lie in (0, 4]",
-                ));
+                return Err(E::effect("direction_asymmetry", g, "conductance gain must lie in (0, 4]"));
             }
         }
         if let Some(v) = self.air_compressibility {
             if !(0.0..=1e-2).contains(&finite("air_compressibility", v)?) {
-                return Err(E::effect(
-                    "air_compressibility",
-                    v,
-                    "extra dead volume must lie in [0, 0.01] m³",
-                ));
+                return Err(E::effect("air_compressibility", v, "extra dead volume must lie in [0, 0.01] m³"));
             }
         }
         if let Some(s) = self.end_stop {
@@ -340,18 +296,10 @@ impl Effects {
                 ));
             }
             if finite("end_stop", s.stiffness_n_per_m)? <= 0.0 {
-                return Err(E::effect(
-                    "end_stop",
-                    s.stiffness_n_per_m,
-                    "stiffness must be > 0 N/m",
-                ));
+                return Err(E::effect("end_stop", s.stiffness_n_per_m, "stiffness must be > 0 N/m"));
             }
             if finite("end_stop", s.damping_n_s_per_m)? < 0.0 {
-                return Err(E::effect(
-                    "end_stop",
-                    s.damping_n_s_per_m,
-                    "damping must be ≥ 0 N·s/m",
-                ));
+                return Err(E::effect("end_stop", s.damping_n_s_per_m, "damping must be ≥ 0 N·s/m"));
             }
         }
         Ok(())
@@ -376,18 +324,9 @@ mod tests {
         e.parse_assignment("load_change=10:5.5").unwrap();
         e.parse_assignment("end_stop=0.4:lower:2e5").unwrap();
         assert_eq!(e.dead_time, Some(0.02));
-        assert_eq!(
-            e.load_change,
-            Some(LoadChange {
-                at_s: 10.0,
-                delta_kg: 5.5
-            })
-        );
+        assert_eq!(e.load_change, Some(LoadChange { at_s: 10.0, delta_kg: 5.5 }));
         let s = e.end_stop.unwrap();
-        assert_eq!(
-            (s.position_m, s.side, s.stiffness_n_per_m),
-            (0.4, StopSide::Lower, 2e5)
-        );
+        assert_eq!((s.position_m, s.side, s.stiffness_n_per_m), (0.4, StopSide::Lower, 2e5));
         assert_eq!(e.active(), vec!["dead_time", "load_change", "end_stop"]);
         let mut play = Effects::none();
         play.parse_assignment("sensor_backlash=0.001").unwrap();
@@ -408,8 +347,7 @@ mod tests {
         let back: Effects = serde_json::from_str(&s).unwrap();
         assert_eq!(back, e);
         assert!(serde_json::from_str::<Effects>(r#"{"backlash_m": 1e-3}"#).is_err());
-        let partial: Effects =
-            serde_json::from_str(r#"{"end_stop": {"position_m": 0.3}}"#).unwrap();
+        let partial: Effects = serde_json::from_str(r#"{"end_stop": {"position_m": 0.3}}"#).unwrap();
         assert_eq!(partial.end_stop.unwrap().stiffness_n_per_m, 1.0e5);
     }
 
@@ -417,46 +355,18 @@ mod tests {
     fn magnitudes_are_checked_against_the_rig() {
         let cfg = RigConfig::default();
         let bad = [
-            Effects {
-                valve_saturation: Some(6.0),
-                ..Default::default()
-            },
-            Effects {
-                valve_saturation: Some(0.5),
-                ..Default::default()
-            },
-            Effects {
-                dead_time: Some(-0.1),
-                ..Default::default()
-            },
-            Effects {
-                coulomb_friction: Some(f64::NAN),
-                ..Default::default()
-            },
-            Effects {
-                load_change: Some(LoadChange {
-                    at_s: 1.0,
-                    delta_kg: -100.0,
-                }),
-                ..Default::default()
-            },
-            Effects {
-                end_stop: Some(SoftStop::new(0.6, StopSide::Upper)),
-                ..Default::default()
-            },
-            Effects {
-                direction_asymmetry: Some(0.0),
-                ..Default::default()
-            },
+            Effects { valve_saturation: Some(6.0), ..Default::default() },
+            Effects { valve_saturation: Some(0.5), ..Default::default() },
+            Effects { dead_time: Some(-0.1), ..Default::default() },
+            Effects { coulomb_friction: Some(f64::NAN), ..Default::default() },
+            Effects { load_change: Some(LoadChange { at_s: 1.0, delta_kg: -100.0 }), ..Default::default() },
+            Effects { end_stop: Some(SoftStop::new(0.6, StopSide::Upper)), ..Default::default() },
+            Effects { direction_asymmetry: Some(0.0), ..Default::default() },
         ];
         for e in bad {
             assert!(e.validate(&cfg).is_err(), "{e:?} should be rejected");
         }
-        let good = Effects {
-            valve_saturation: Some(3.0),
-            dead_time: Some(0.02),
-            ..Default::default()
-        };
+        let good = Effects { valve_saturation: Some(3.0), dead_time: Some(0.02), ..Default::default() };
         assert!(good.validate(&cfg).is_ok());
     }
 }

@@ -134,32 +134,11 @@ impl Mechanics {
         let viscous = self.seal.viscous + guide.viscous;
         let (mut v_new, gap_new, coupled) = if self.half_play == 0.0 {
             let m = self.m_piston + self.m_load;
-            let v = friction_step(
-                m,
-                self.v,
-                force,
-                h,
-                seal_level + guide.level(self.v),
-                viscous,
-            );
+            let v = friction_step(m, self.v, force, h, seal_level + guide.level(self.v), viscous);
             (v, 0.0, true)
         } else {
-            let vp = friction_step(
-                self.m_piston,
-                self.v,
-                force,
-                h,
-                seal_level,
-                self.seal.viscous,
-            );
-            let vl = friction_step(
-                self.m_load,
-                self.v_load,
-                0.0,
-                h,
-                guide.level(self.v_load),
-                guide.viscous,
-            );
+            let vp = friction_step(self.m_piston, self.v, force, h, seal_level, self.seal.viscous);
+            let vl = friction_step(self.m_load, self.v_load, 0.0, h, guide.level(self.v_load), guide.viscous);
             let gap = self.gap + h * (vl - vp);
             if gap.abs() > self.half_play {
                 // Contact: both bodies share one velocity (inelastic), momentum + impulse conserved;
@@ -176,11 +155,7 @@ impl Mechanics {
         };
         // At a contact the load (the sensed body) moves on continuously with the shared velocity
         // and the piston takes up what is left of the gap (it crossed it at its free velocity).
-        let mut x_new = if coupled {
-            self.x_load() + h * v_new - gap_new
-        } else {
-            self.x + h * v_new
-        };
+        let mut x_new = if coupled { self.x_load() + h * v_new - gap_new } else { self.x + h * v_new };
         if x_new < 0.0 {
             x_new = 0.0;
             if v_new < 0.0 {
@@ -238,20 +213,11 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn guide(coeff: f64) -> GuideFriction {
-        GuideFriction {
-            coeff,
-            stiction_ratio: 1.0,
-            viscous_per_kg: 0.0,
-        }
+        GuideFriction { coeff, stiction_ratio: 1.0, viscous_per_kg: 0.0 }
     }
 
     fn seal() -> Friction {
-        Friction {
-            coulomb: 20.0,
-            stiction: 26.0,
-            stribeck_v: 0.01,
-            viscous: 40.0,
-        }
+        Friction { coulomb: 20.0, stiction: 26.0, stribeck_v: 0.01, viscous: 40.0 }
     }
 
     #[test]
@@ -268,10 +234,7 @@ mod tests {
     #[test]
     fn sliding_decelerates_at_coulomb_plus_viscous_rate() {
         // No drive, fast motion: m dv/dt = −F_c − b v, decay to rest in finite time.
-        let f = Friction {
-            stiction: 20.0,
-            ..seal()
-        };
+        let f = Friction { stiction: 20.0, ..seal() };
         let mut m = Mechanics::new(0.25, 1.0, 9.0, f, guide(0.0), 0.0, 0.5, 0.0);
         m.v = 0.5;
         let h = 1e-5;
@@ -288,11 +251,7 @@ mod tests {
     #[test]
     fn guide_stiction_raises_breakaway_by_the_load_weight() {
         // Breakaway = seal stiction + ratio·μ·m_load·g = 26 + 1.5·0.1·8.2·g_n ≈ 38.06 N.
-        let g = GuideFriction {
-            coeff: 0.1,
-            stiction_ratio: 1.5,
-            viscous_per_kg: 0.0,
-        };
+        let g = GuideFriction { coeff: 0.1, stiction_ratio: 1.5, viscous_per_kg: 0.0 };
         let mut m = Mechanics::new(0.25, 1.0, 8.2, seal(), g, 0.0, 0.5, 0.0);
         let f_break = 26.0 + 1.5 * 0.1 * 8.2 * G_N;
         assert_relative_eq!(m.breakaway_force(), f_break, max_relative = 1e-12);
@@ -308,15 +267,8 @@ mod tests {
     fn guide_viscous_and_coulomb_scale_with_the_load() {
         // No drive, fast motion: (m_p + m_l) v' = −(F_c + μ m_l g) − (b + c m_l) v stops at
         // t = (m/b_tot) ln(1 + b_tot v0 / F_tot) (same analytic form as the seals alone).
-        let f = Friction {
-            stiction: 20.0,
-            ..seal()
-        };
-        let g = GuideFriction {
-            coeff: 0.2,
-            stiction_ratio: 1.0,
-            viscous_per_kg: 5.0,
-        };
+        let f = Friction { stiction: 20.0, ..seal() };
+        let g = GuideFriction { coeff: 0.2, stiction_ratio: 1.0, viscous_per_kg: 5.0 };
         for m_load in [3.1, 23.5] {
             let mut m = Mechanics::new(0.25, 1.0, m_load, f, g, 0.0, 0.5, 0.0);
             m.v = 0.5;

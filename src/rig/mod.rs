@@ -42,8 +42,7 @@ mod valve;
 
 pub use config::{RigConfig, GAMMA_AIR, G_N, R_AIR};
 pub use effects::{
-    Effects, LoadChange, SoftStop, StopSide, STICTION_FACTOR, SUPPLY_CEILING_PA, SUPPLY_FLOOR_PA,
-    VOCABULARY,
+    Effects, LoadChange, SoftStop, StopSide, STICTION_FACTOR, SUPPLY_CEILING_PA, SUPPLY_FLOOR_PA, VOCABULARY,
 };
 pub use error::RigError;
 pub use sim::{Rig, RigState};

@@ -104,11 +104,7 @@ mod tests {
     fn antisymmetric_in_the_pressures() {
         let f = Iso6358::new(0.3, 0.999, 293.0);
         for (p1, p2) in [(6e5, 4e5), (2e5, 1.013e5), (5e5, 5.001e5)] {
-            assert_relative_eq!(
-                f.mass_flow(1e-8, p1, p2),
-                -f.mass_flow(1e-8, p2, p1),
-                max_relative = 1e-12
-            );
+            assert_relative_eq!(f.mass_flow(1e-8, p1, p2), -f.mass_flow(1e-8, p2, p1), max_relative = 1e-12);
         }
     }
 }

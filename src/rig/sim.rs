@@ -20,9 +20,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use super::config::{RigConfig, R_AIR};
-use super::effects::{
-    Effects, LoadChange, SoftStop, StopSide, STICTION_FACTOR, SUPPLY_CEILING_PA, SUPPLY_FLOOR_PA,
-};
+use super::effects::{Effects, LoadChange, SoftStop, StopSide, STICTION_FACTOR, SUPPLY_CEILING_PA, SUPPLY_FLOOR_PA};
 use super::error::RigError;
 use super::mechanics::{Friction, GuideFriction, Mechanics};
 use super::orifice::Iso6358;
@@ -112,10 +110,7 @@ impl Rig {
         let m_min = if play > 0.0 {
             cfg.piston_mass_kg
         } else {
-            cfg.piston_mass_kg
-                + cfg
-                    .load_kg
-                    .min(cfg.load_kg + effects.load_change.map_or(0.0, |l| l.delta_kg))
+            cfg.piston_mass_kg + cfg.load_kg.min(cfg.load_kg + effects.load_change.map_or(0.0, |l| l.delta_kg))
         };
         cfg.check_step(extra_volume, pos_gain, m_min, k_stop)?;
         if let Some(s) = effects.end_stop {
@@ -124,10 +119,7 @@ impl Rig {
                 return Err(RigError::effect(
                     "end_stop",
                     s.damping_n_s_per_m,
-                    format!(
-                        "buffer damping too high for dt_internal_s = {h} s (c·h/m = {:.2})",
-                        omega_c * h
-                    ),
+                    format!("buffer damping too high for dt_internal_s = {h} s (c·h/m = {:.2})", omega_c * h),
                 ));
             }
         }
@@ -177,11 +169,7 @@ impl Rig {
             vol0_a: cfg.dead_volume_a_m3 + extra_volume,
             vol0_b: cfg.dead_volume_b_m3 + extra_volume,
             rt: R_AIR * cfg.temperature_k,
-            flow: Iso6358::new(
-                cfg.critical_pressure_ratio,
-                cfg.laminar_pressure_ratio,
-                cfg.temperature_k,
-            ),
+            flow: Iso6358::new(cfg.critical_pressure_ratio, cfg.laminar_pressure_ratio, cfg.temperature_k),
             delay_steps,
             stop: effects.end_stop,
             drift_rate: effects.sensor_drift.unwrap_or(0.0),
@@ -310,12 +298,10 @@ impl Rig {
                 let (x, v) = (self.mech.x, self.mech.v);
                 match s.side {
                     StopSide::Upper if x > s.position_m => {
-                        (-s.stiffness_n_per_m * (x - s.position_m) - s.damping_n_s_per_m * v)
-                            .min(0.0)
+                        (-s.stiffness_n_per_m * (x - s.position_m) - s.damping_n_s_per_m * v).min(0.0)
                     }
                     StopSide::Lower if x < s.position_m => {
-                        (s.stiffness_n_per_m * (s.position_m - x) - s.damping_n_s_per_m * v)
-                            .max(0.0)
+                        (s.stiffness_n_per_m * (s.position_m - x) - s.damping_n_s_per_m * v).max(0.0)
                     }
                     _ => 0.0,
                 }
@@ -355,8 +341,7 @@ impl Rig {
         let in_b = self.weighted(self.flow.mass_flow(open.c_neg, p_s, p_b))
             + self.weighted(-self.flow.mass_flow(open.c_pos, p_b, p_atm));
 
-        let force =
-            p_a * self.area_a - p_b * self.area_b - p_atm * self.area_rod + self.buffer_force();
+        let force = p_a * self.area_a - p_b * self.area_b - p_atm * self.area_rod + self.buffer_force();
         let x_old = self.mech.x;
         let dx = self.mech.step(force, self.h);
         let x_mid = x_old + 0.5 * dx;

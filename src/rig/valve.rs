@@ -15,10 +15,7 @@ pub(crate) struct DelayLine {
 
 impl DelayLine {
     pub(crate) fn new(len: usize) -> Self {
-        DelayLine {
-            buf: vec![0.0; len],
-            head: 0,
-        }
+        DelayLine { buf: vec![0.0; len], head: 0 }
     }
 
     #[inline]
@@ -83,11 +80,7 @@ impl Valve {
             u_sat: u_sat.min(u_max),
             b_l,
             b_r,
-            lag: if tau > 0.0 {
-                1.0 - (-h / tau).exp()
-            } else {
-                1.0
-            },
+            lag: if tau > 0.0 { 1.0 - (-h / tau).exp() } else { 1.0 },
             c_pos_max: c_max * pos_gain,
             c_neg_max: c_max,
             delay: DelayLine::new(delay_steps),
@@ -99,8 +92,7 @@ impl Valve {
     #[inline]
     pub(crate) fn condition(&self, u: f64) -> f64 {
         if u.is_finite() {
-            u.clamp(-self.u_max, self.u_max)
-                .clamp(-self.u_sat, self.u_sat)
+            u.clamp(-self.u_max, self.u_max).clamp(-self.u_sat, self.u_sat)
         } else {
             0.0
         }
@@ -119,10 +111,7 @@ impl Valve {
         let s = self.spool;
         let pos = ((s - self.b_r) / (self.u_max - self.b_r)).clamp(0.0, 1.0);
         let neg = ((self.b_l - s) / (self.u_max + self.b_l)).clamp(0.0, 1.0);
-        Openings {
-            c_pos: self.c_pos_max * pos,
-            c_neg: self.c_neg_max * neg,
-        }
+        Openings { c_pos: self.c_pos_max * pos, c_neg: self.c_neg_max * neg }
     }
 
     /// Centre the spool and empty the delay line (valve at rest, zero command in flight).
@@ -150,13 +139,7 @@ mod tests {
         let mut v = Valve::new(5.0, 5.0, -1.0, 0.8, 0.0, 1e-4, 1e-8, 1.0, 0);
         for s in [-1.0, -0.5, 0.0, 0.5, 0.8] {
             v.spool = s;
-            assert_eq!(
-                v.openings(),
-                Openings {
-                    c_pos: 0.0,
-                    c_neg: 0.0
-                }
-            );
+            assert_eq!(v.openings(), Openings { c_pos: 0.0, c_neg: 0.0 });
         }
         v.spool = 5.0;
         assert_eq!(v.openings().c_pos, 1e-8);

@@ -74,7 +74,12 @@ pub fn read_command_log(path: &Path) -> Vec<Received> {
     lines
         .map(|l| {
             let f: Vec<&str> = l.split(',').collect();
-            Received { t: f[0].parse().unwrap(), seq: f[1].parse().unwrap(), status: f[2].parse().unwrap(), u: f[3].parse().unwrap() }
+            Received {
+                t: f[0].parse().unwrap(),
+                seq: f[1].parse().unwrap(),
+                status: f[2].parse().unwrap(),
+                u: f[3].parse().unwrap(),
+            }
         })
         .collect()
 }
@@ -86,11 +91,8 @@ pub const EPA: &str = env!("CARGO_BIN_EXE_epa");
 /// A rough model of the nominal virtual rig (integrator × lag, 0.17 m/s per V beyond the
 /// dead-zone): good enough to design a controller that closes a stable loop on it.
 pub fn rig_model() -> Hammerstein {
-    Hammerstein::new(
-        DeadZone::new(-1.0, 0.8, 1.0, 1.0).unwrap(),
-        Arx::new(vec![-1.6, 0.6], vec![0.00068], 1).unwrap(),
-    )
-    .unwrap()
+    Hammerstein::new(DeadZone::new(-1.0, 0.8, 1.0, 1.0).unwrap(), Arx::new(vec![-1.6, 0.6], vec![0.00068], 1).unwrap())
+        .unwrap()
 }
 
 pub fn write_rig_model(dir: &Path) -> PathBuf {

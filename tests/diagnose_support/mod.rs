@@ -39,7 +39,13 @@ pub fn step_reference(seed: u64, duration: f64, hold: f64) -> Vec<f64> {
     for k in 0..n {
         if k % per == 0 && k > 0 {
             let mag = rng.gen_range(0.02..0.08);
-            let up = if level > 0.16 { false } else if level < 0.04 { true } else { rng.gen_bool(0.5) };
+            let up = if level > 0.16 {
+                false
+            } else if level < 0.04 {
+                true
+            } else {
+                rng.gen_bool(0.5)
+            };
             level += if up { mag } else { -mag };
         }
         r.push(level);

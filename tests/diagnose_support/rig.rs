@@ -49,7 +49,13 @@ pub fn steps_sized(seed: u64, ts: f64, duration: f64, hold: f64, range: (f64, f6
     for k in 0..n {
         if k % per == 0 && k > 0 {
             let mag = rng.gen_range(range.0..range.1);
-            let up = if level > 0.34 { false } else if level < 0.16 { true } else { rng.gen_bool(0.5) };
+            let up = if level > 0.34 {
+                false
+            } else if level < 0.16 {
+                true
+            } else {
+                rng.gen_bool(0.5)
+            };
             level += if up { mag } else { -mag };
         }
         r.push(level);
@@ -68,7 +74,12 @@ pub fn ident_config() -> IdentConfig {
 /// against the rig's air spring (chatter makes every recording look like it had a missing input
 /// lag); it stalls a few mm short in the dead band, which does no harm to a diagnosis.
 pub fn step_controller(cfg: &RigConfig) -> ControllerSpec {
-    ControllerSpec { u_max: cfg.u_max, mode: Mode::Pp, poles: PoleSpec { zeta: 1.0, wn: 20.0 }, ..ControllerSpec::default() }
+    ControllerSpec {
+        u_max: cfg.u_max,
+        mode: Mode::Pp,
+        poles: PoleSpec { zeta: 1.0, wn: 20.0 },
+        ..ControllerSpec::default()
+    }
 }
 
 pub struct Case {
@@ -94,7 +105,13 @@ pub struct Pipeline {
 impl Pipeline {
     /// The proofs' pipeline on `cfg`: [`ident_config`], [`step_controller`], no warm-up.
     pub fn proofs(cfg: &RigConfig) -> Self {
-        Pipeline { ident: ident_config(), step_controller: step_controller(cfg), warmup_s: 0.0, step_range_m: STEP_RANGE_M, sine: None }
+        Pipeline {
+            ident: ident_config(),
+            step_controller: step_controller(cfg),
+            warmup_s: 0.0,
+            step_range_m: STEP_RANGE_M,
+            sine: None,
+        }
     }
 
     /// The richer model of the valve-saturation proof: fifth-order ARX with five B taps, and
@@ -107,7 +124,11 @@ impl Pipeline {
     /// with `na = nb = 3` and the warm-up, 3 V of saturation is named on 2 of 5 seeds (3.35 and
     /// 3.96 V) and misnamed as a dead time on a third.
     pub fn rich(cfg: &RigConfig) -> Self {
-        Pipeline { ident: IdentConfig { na: 5, nb: 5, ..ident_config() }, warmup_s: RICH_WARMUP_S, ..Pipeline::proofs(cfg) }
+        Pipeline {
+            ident: IdentConfig { na: 5, nb: 5, ..ident_config() },
+            warmup_s: RICH_WARMUP_S,
+            ..Pipeline::proofs(cfg)
+        }
     }
 
     /// The reference of the recorded test and its warm-up: the steps, or the sine.

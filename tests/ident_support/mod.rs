@@ -42,7 +42,14 @@ pub struct EquationNoisePlant {
 
 impl EquationNoisePlant {
     pub fn new(m: Hammerstein, y0: f64, sigma: f64, seed: u64) -> Self {
-        EquationNoisePlant { m, y0, dev: vec![0.0], ud: Vec::new(), noise: Normal::new(0.0, sigma).unwrap(), rng: ChaCha8Rng::seed_from_u64(seed) }
+        EquationNoisePlant {
+            m,
+            y0,
+            dev: vec![0.0],
+            ud: Vec::new(),
+            noise: Normal::new(0.0, sigma).unwrap(),
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        }
     }
 }
 

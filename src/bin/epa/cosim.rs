@@ -6,8 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use epa::cosim::{
-    split_assignment, Connection, CosimError, Fmu, InstanceOptions, Master, MasterConfig, Scheme,
-    Signal, VarPath,
+    split_assignment, Connection, CosimError, Fmu, InstanceOptions, Master, MasterConfig, Scheme, Signal, VarPath,
 };
 
 use crate::cli::{CliError, CliResult};
@@ -112,8 +111,7 @@ fn cosim_err(e: CosimError) -> CliError {
 /// `[NAME=]PATH` → (explicit name, path).
 fn parse_fmu_arg(s: &str) -> (Option<String>, PathBuf) {
     if let Some((name, path)) = s.split_once('=') {
-        let is_name =
-            !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        let is_name = !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
         if is_name && !Path::new(s).exists() {
             return (Some(name.to_owned()), PathBuf::from(path));
         }
@@ -124,13 +122,10 @@ fn parse_fmu_arg(s: &str) -> (Option<String>, PathBuf) {
 pub fn run(args: Args) -> CliResult {
     let scheme: Scheme = args.scheme.parse().map_err(input_err)?;
     if args.json && args.out.is_none() {
-        return Err(input_err(
-            "--json prints the summary on standard output: give --out FILE for the CSV".into(),
-        ));
+        return Err(input_err("--json prints the summary on standard output: give --out FILE for the CSV".into()));
     }
 
-    let mut fmu_args: Vec<(Option<String>, PathBuf)> =
-        args.fmus.iter().map(|s| parse_fmu_arg(s)).collect();
+    let mut fmu_args: Vec<(Option<String>, PathBuf)> = args.fmus.iter().map(|s| parse_fmu_arg(s)).collect();
     let mut connections = args
         .connections
         .iter()
@@ -140,9 +135,7 @@ pub fn run(args: Args) -> CliResult {
     let mut inputs = Vec::new();
     for s in &args.inputs {
         let (p, text) = split_assignment(s).map_err(|e| input_err(format!("--input {e}")))?;
-        let sig: Signal = text
-            .parse()
-            .map_err(|e| input_err(format!("--input {s}: {e}")))?;
+        let sig: Signal = text.parse().map_err(|e| input_err(format!("--input {s}: {e}")))?;
         inputs.push((p, sig));
     }
     let params = args
@@ -179,14 +172,8 @@ pub fn run(args: Args) -> CliResult {
         }
         if connections.is_empty() {
             connections = vec![
-                Connection {
-                    from: VarPath::new(LOOP_PLANT, "y"),
-                    to: VarPath::new(LOOP_CONTROLLER, "y"),
-                },
-                Connection {
-                    from: VarPath::new(LOOP_CONTROLLER, "u"),
-                    to: VarPath::new(LOOP_PLANT, "u"),
-                },
+                Connection { from: VarPath::new(LOOP_PLANT, "y"), to: VarPath::new(LOOP_CONTROLLER, "y") },
+                Connection { from: VarPath::new(LOOP_CONTROLLER, "u"), to: VarPath::new(LOOP_PLANT, "u") },
             ];
         }
         let r = VarPath::new(LOOP_CONTROLLER, "r");
@@ -196,15 +183,10 @@ pub fn run(args: Args) -> CliResult {
         stop = stop.or(Some(3.0));
     }
     if fmu_args.is_empty() {
-        return Err(input_err(
-            "no FMU given: use --fmu [NAME=]PATH (repeatable) or --loop".into(),
-        ));
+        return Err(input_err("no FMU given: use --fmu [NAME=]PATH (repeatable) or --loop".into()));
     }
 
-    let options = InstanceOptions {
-        logging_on: args.log,
-        echo_log: args.log,
-    };
+    let options = InstanceOptions { logging_on: args.log, echo_log: args.log };
     let mut instances = Vec::with_capacity(fmu_args.len());
     for (name, path) in &fmu_args {
         let fmu = Fmu::load(path).map_err(cosim_err)?;
@@ -225,15 +207,11 @@ pub fn run(args: Args) -> CliResult {
 
     let summary = match &args.out {
         Some(path) => {
-            let file = std::fs::File::create(path).map_err(|e| {
-                CliError::input(anyhow!("{}: cannot create output: {e}", path.display()))
-            })?;
+            let file = std::fs::File::create(path)
+                .map_err(|e| CliError::input(anyhow!("{}: cannot create output: {e}", path.display())))?;
             let mut w = BufWriter::new(file);
             master.run_csv(&mut w).map_err(|e| match e {
-                CosimError::Output { cause, .. } => CliError::failure(CosimError::Output {
-                    path: path.clone(),
-                    cause,
-                }),
+                CosimError::Output { cause, .. } => CliError::failure(CosimError::Output { path: path.clone(), cause }),
                 other => cosim_err(other),
             })?
         }

@@ -316,7 +316,8 @@ pub fn run(args: Args) -> CliResult {
     }
 
     let mut backend: Box<dyn Backend> = if args.backend == "sim" {
-        let choice = PlantChoice { model: args.plant_model.clone(), y0: args.y0, load_kg: args.load_kg, seed: args.seed };
+        let choice =
+            PlantChoice { model: args.plant_model.clone(), y0: args.y0, load_kg: args.load_kg, seed: args.seed };
         let (plant, label, _) = daq::plant::build(&choice, ts).map_err(daq_err)?;
         Box::new(SimBackend::new(plant, label))
     } else if let Some(target) = args.backend.strip_prefix("udp:") {
@@ -372,7 +373,8 @@ pub fn run(args: Args) -> CliResult {
 
 fn print_summary(r: &RunReport, out: &std::path::Path, sidecar: &std::path::Path) {
     let t = &r.timing;
-    let q = |q: &daq::timing::Quantiles| format!("p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs", q.p50_us, q.p99_us, q.max_us);
+    let q =
+        |q: &daq::timing::Quantiles| format!("p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs", q.p50_us, q.p99_us, q.max_us);
     println!(
         "epa daq: {} of {} ticks at {:.3} ms ({}), {} / {}",
         r.ticks_run,
@@ -388,7 +390,10 @@ fn print_summary(r: &RunReport, out: &std::path::Path, sidecar: &std::path::Path
     }
     println!("  controller compute: {}", q(&t.compute));
     println!("  tick work: {}", q(&t.tick_work));
-    println!("  stale ticks {}, lost samples {}, malformed frames {}", r.stale_ticks, r.lost_samples, r.malformed_frames);
+    println!(
+        "  stale ticks {}, lost samples {}, malformed frames {}",
+        r.stale_ticks, r.lost_samples, r.malformed_frames
+    );
     println!("  recording {} (timing {})", out.display(), sidecar.display());
 }
 
@@ -398,12 +403,8 @@ pub fn serve(args: ServerArgs) -> CliResult {
         .parse()
         .map_err(|_| CliError::input(anyhow!("--listen `{}`: expected IP:PORT, e.g. 127.0.0.1:5555", args.listen)))?;
     let ts = positive("--period", args.period)?;
-    let injections = args
-        .faults
-        .iter()
-        .map(|s| s.parse::<Injection>())
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(daq_err)?;
+    let injections =
+        args.faults.iter().map(|s| s.parse::<Injection>()).collect::<Result<Vec<_>, _>>().map_err(daq_err)?;
     let choice = PlantChoice { model: args.plant_model.clone(), y0: args.y0, load_kg: args.load_kg, seed: args.seed };
     let (plant, label, stroke) = daq::plant::build(&choice, ts).map_err(daq_err)?;
     let mut cfg = ServerConfig::new(listen);

@@ -70,7 +70,9 @@ pub fn run(args: Args) -> CliResult {
     doc.save(&args.out).map_err(CliError::failure)?;
 
     let d = ctrl.design();
-    let fmt = |v: &[f64]| v.iter().map(|&c| format!("{:.6}", if c.abs() < 1e-12 { 0.0 } else { c })).collect::<Vec<_>>().join(", ");
+    let fmt = |v: &[f64]| {
+        v.iter().map(|&c| format!("{:.6}", if c.abs() < 1e-12 { 0.0 } else { c })).collect::<Vec<_>>().join(", ")
+    };
     println!("controller for {} (Ts = {} s), mode {}", args.model.display(), mf.ts, spec.mode);
     println!("  poles: zeta = {}, wn = {} rad/s", spec.poles.zeta, spec.poles.wn);
     println!("  F = [{}]", fmt(&d.f));
@@ -81,12 +83,20 @@ pub fn run(args: Args) -> CliResult {
         .iter()
         .map(|z| {
             let re = if z.re.abs() < 1e-9 { 0.0 } else { z.re };
-            if z.im.abs() < 1e-9 { format!("{re:.6}") } else { format!("{re:.6}{:+.6}i", z.im) }
+            if z.im.abs() < 1e-9 {
+                format!("{re:.6}")
+            } else {
+                format!("{re:.6}{:+.6}i", z.im)
+            }
         })
         .collect();
     println!("  closed-loop poles (z): {}", poles.join(", "));
     let stall = d.dead_band_stall_error(&model.deadzone);
-    println!("  static feedback gain G(1)/F(1) = {:.3} V/m; plain PP stalls at |e| ≈ {:.2} mm", d.static_feedback_gain(), stall * 1e3);
+    println!(
+        "  static feedback gain G(1)/F(1) = {:.3} V/m; plain PP stalls at |e| ≈ {:.2} mm",
+        d.static_feedback_gain(),
+        stall * 1e3
+    );
     if spec.mode == Mode::Ffidz {
         println!("  FFIDZ: lc = {}, e_se = {} mm", spec.comp.lc, spec.comp.e_se * 1e3);
         if spec.comp.e_se < stall {

@@ -93,11 +93,7 @@ pub fn run(a: Args) -> CliResult {
         println!("{}", serde_json::to_string_pretty(&d).map_err(CliError::failure)?);
     } else {
         print!("{}", d.summary);
-        println!(
-            "Wrote {0}/diagnosis.json, {0}/{1} and {0}/report.html.",
-            a.out.display(),
-            d.augmented_model
-        );
+        println!("Wrote {0}/diagnosis.json, {0}/{1} and {0}/report.html.", a.out.display(), d.augmented_model);
     }
     Ok(())
 }

@@ -62,7 +62,14 @@ pub struct Args {
 
 pub fn run(a: Args) -> CliResult {
     let rec = Recording::read_csv(&a.recording).map_err(CliError::input)?;
-    let mut cfg = IdentConfig { na: a.na, nb: a.nb, nk: a.nk, fit_fraction: a.fit_fraction, k_step_horizon: a.horizon, ..Default::default() };
+    let mut cfg = IdentConfig {
+        na: a.na,
+        nb: a.nb,
+        nk: a.nk,
+        fit_fraction: a.fit_fraction,
+        k_step_horizon: a.horizon,
+        ..Default::default()
+    };
     cfg.pso.seed = a.seed;
     cfg.pso.particles = a.particles;
     cfg.pso.iterations = a.iterations;

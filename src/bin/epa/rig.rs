@@ -65,7 +65,10 @@ fn reference(spec: &str, ts: f64, n: usize) -> anyhow::Result<Vec<f64>> {
         let (p, t) = part.split_once('@').with_context(|| format!("`{part}` is not POSITION_M@TIME_S"))?;
         let p: f64 = p.trim().parse().with_context(|| format!("position `{p}` in `{part}` is not a number"))?;
         let t: f64 = t.trim().parse().with_context(|| format!("time `{t}` in `{part}` is not a number"))?;
-        anyhow::ensure!(p.is_finite() && t.is_finite() && t >= 0.0, "`{part}`: position and time must be finite, time ≥ 0");
+        anyhow::ensure!(
+            p.is_finite() && t.is_finite() && t >= 0.0,
+            "`{part}`: position and time must be finite, time ≥ 0"
+        );
         if let Some(&(_, last)) = points.last() {
             anyhow::ensure!(t > last, "`{part}`: times must increase");
         }
@@ -84,7 +87,8 @@ pub fn run(args: Args) -> CliResult {
     let mut cfg = match &args.config {
         None => RigConfig::default(),
         Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display())).map_err(input)?;
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display())).map_err(input)?;
             let parsed: Result<RigConfig, String> = if p.extension().is_some_and(|e| e == "toml") {
                 toml::from_str(&text).map_err(|e| e.to_string())
             } else {
@@ -113,7 +117,8 @@ pub fn run(args: Args) -> CliResult {
             record_closed_loop(&mut rig, &excitation, &hold)
         }
         Kind::Steps => {
-            let path = args.model.as_ref().ok_or_else(|| input(anyhow::anyhow!("--kind steps needs --model model.json")))?;
+            let path =
+                args.model.as_ref().ok_or_else(|| input(anyhow::anyhow!("--kind steps needs --model model.json")))?;
             let model = ModelFile::load(path).map_err(input)?;
             let mode = match args.mode.to_ascii_uppercase().as_str() {
                 "PP" => Mode::Pp,
@@ -128,7 +133,9 @@ pub fn run(args: Args) -> CliResult {
             closed_loop(&mut rig, &mut ctrl, &r)
         }
     };
-    rec.write_csv(&args.out).with_context(|| format!("cannot write {}", args.out.display())).map_err(CliError::failure)?;
+    rec.write_csv(&args.out)
+        .with_context(|| format!("cannot write {}", args.out.display()))
+        .map_err(CliError::failure)?;
     let active = effects.active();
     println!(
         "Recorded {} samples ({} s) from the virtual rig at {} kg{} to {}",

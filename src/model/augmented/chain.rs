@@ -63,7 +63,13 @@ impl ArxSchedule {
         let (k_lo, k_hi) = (k(0.0).min(k(end)), k(0.0).max(k(end)));
         let levels = |mass: f64| -> Vec<Arx> {
             (k_lo..=k_hi)
-                .map(|i| if i == 0 && mass == 1.0 { arx.clone() } else { shift.arx(mass, (i as f64 * STIFFNESS_STEP).exp()) })
+                .map(|i| {
+                    if i == 0 && mass == 1.0 {
+                        arx.clone()
+                    } else {
+                        shift.arx(mass, (i as f64 * STIFFNESS_STEP).exp())
+                    }
+                })
                 .collect()
         };
         let (load_at, mass) = load.unwrap_or((f64::INFINITY, 1.0));
@@ -166,7 +172,9 @@ impl Chain {
                 Effect::SupplyPressureDrift { pressure_rate_per_s } => c.supply_rate = pressure_rate_per_s,
                 Effect::LoadChange { at_s, mass_factor } => load = Some((at_s, mass_factor)),
                 Effect::AirCompressibility { wn_rad_s, zeta } => {
-                    if let Some(moved) = crate::model::mode::ModeShift::new(&c.m.arx, ts).and_then(|m| m.with_spring(wn_rad_s, zeta)) {
+                    if let Some(moved) =
+                        crate::model::mode::ModeShift::new(&c.m.arx, ts).and_then(|m| m.with_spring(wn_rad_s, zeta))
+                    {
                         // The model has an air spring of its own: that one is the softer one.
                         c.m.arx = moved;
                         continue;
@@ -221,9 +229,9 @@ impl Chain {
         let at = |i: isize| if i < 0 { 0.0 } else { self.clip(u[i as usize]) };
         match self.delay {
             None => u.iter().map(|&v| self.clip(v)).collect(),
-            Some((m, f)) => (0..u.len() as isize)
-                .map(|t| (1.0 - f) * at(t - m as isize) + f * at(t - m as isize - 1))
-                .collect(),
+            Some((m, f)) => {
+                (0..u.len() as isize).map(|t| (1.0 - f) * at(t - m as isize) + f * at(t - m as isize - 1)).collect()
+            }
         }
     }
 

@@ -29,8 +29,8 @@ use super::{Hammerstein, ModelError, ModelFile, Plant};
 
 mod chain;
 
-use chain::{Chain, State};
 pub use chain::{supply_ratio, SUPPLY_GAIN_EXPONENT, SUPPLY_RANGE};
+use chain::{Chain, State};
 
 /// A physical effect the plain Hammerstein model lacks. Parameters in SI units (V, s, m, 1/s).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -147,9 +147,7 @@ impl Effect {
         match *self {
             Effect::CoulombFriction { kinetic_v, breakaway_v, breakaway_charge_v_s, stick_velocity_m_s } => {
                 if kinetic_v < 0.0 || breakaway_v < kinetic_v {
-                    return bad(format!(
-                        "need 0 <= kinetic_v <= breakaway_v (got {kinetic_v} V, {breakaway_v} V)"
-                    ));
+                    return bad(format!("need 0 <= kinetic_v <= breakaway_v (got {kinetic_v} V, {breakaway_v} V)"));
                 }
                 if breakaway_charge_v_s < 0.0 {
                     return bad(format!("breakaway_charge_v_s must be >= 0 (got {breakaway_charge_v_s})"));
@@ -246,8 +244,7 @@ impl AugmentedModel {
             .iter()
             .enumerate()
             .map(|(i, v)| {
-                serde_json::from_value::<Effect>(v.clone())
-                    .map_err(|e| ModelError::Parse(format!("effects[{i}]: {e}")))
+                serde_json::from_value::<Effect>(v.clone()).map_err(|e| ModelError::Parse(format!("effects[{i}]: {e}")))
             })
             .collect::<Result<Vec<_>, _>>()?;
         Self::new(file.hammerstein(), file.ts, effects)
@@ -259,11 +256,7 @@ impl AugmentedModel {
         f.ts = self.ts;
         f.deadzone = self.base.deadzone;
         f.arx = self.base.arx.clone();
-        f.effects = self
-            .effects
-            .iter()
-            .map(|e| serde_json::to_value(e).expect("effect serialises"))
-            .collect();
+        f.effects = self.effects.iter().map(|e| serde_json::to_value(e).expect("effect serialises")).collect();
         f
     }
 
@@ -356,11 +349,7 @@ impl AugmentedModel {
 /// This is what `epa simulate` calls for a model with effects.
 pub fn predict(model: &ModelFile, u: &[f64], y: &[f64], k: Option<usize>) -> Result<Vec<f64>, ModelError> {
     if u.len() != y.len() {
-        return Err(ModelError::Invalid(format!(
-            "u and y have different lengths ({} and {})",
-            u.len(),
-            y.len()
-        )));
+        return Err(ModelError::Invalid(format!("u and y have different lengths ({} and {})", u.len(), y.len())));
     }
     let m = AugmentedModel::from_file(model)?;
     Ok(match k {
