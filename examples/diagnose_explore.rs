@@ -1,6 +1,6 @@
 //! Exploratory diagnosis runs on the virtual rig, through the proofs' pipeline: the plain model is
-//! identified on the healthy rig, the closed-loop PP step test is recorded with the effects on,
-//! and `epa::diagnose` reads only the two. The options turn the knobs README's "Not yet on the rig"
+//! identified on the healthy rig, the closed-loop PP step test (or, with `--sine`, a sine-tracking
+//! test) is recorded with the effects on, and `epa::diagnose` reads only the two. The options turn the knobs README's "Not yet on the rig"
 //! reports on (rig variant, ARX orders, step-test controller, warm-up, selection horizon). Not a test: it
 //! prints what the diagnosis finds, so a claim about an exploratory run can be re-run.
 //!
@@ -47,8 +47,8 @@ struct Args {
     /// The diagnosis' long (selection) horizon, s.
     #[arg(long, default_value_t = 0.5)]
     horizon: f64,
-    /// Seconds of steps run as warm-up before the recorded 36 s step test; rig effects that act
-    /// at a time (`load_change=T:…`, drifts) count from the warm-up's start.
+    /// Seconds of the reference (steps or sine) run as warm-up before the recorded 36 s; rig
+    /// effects that act at a time (`load_change=T:…`, drifts) count from the warm-up's start.
     #[arg(long, default_value_t = 0.0)]
     warmup: f64,
     /// Step sizes of the step test, mm (the proofs use 30,120).
@@ -56,7 +56,7 @@ struct Args {
     steps_mm: Vec<f64>,
     /// A sine reference instead of the steps: AMPLITUDE_MM,FREQUENCY_HZ about 250 mm (slow
     /// reversals, which a play needs and a step test lacks; not what the proofs use).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', conflicts_with = "steps_mm")]
     sine: Vec<f64>,
     /// Only these candidates (§7 names, comma-separated); all when empty.
     #[arg(long, value_delimiter = ',')]
@@ -141,9 +141,16 @@ fn main() {
     pipeline.step_range_m = (1e-3 * a.steps_mm[0], 1e-3 * a.steps_mm[1]);
     match a.sine[..] {
         [] => {}
-        [amp, hz] if amp > 0.0 && amp <= 200.0 && hz > 0.0 => pipeline.sine = Some((1e-3 * amp, hz)),
+        // Up to a tenth of the sampling rate: a sine the sampled reference still draws.
+        [amp, hz] if amp > 0.0 && amp <= 200.0 && hz > 0.0 && hz <= 0.1 / cfg.ts => {
+            pipeline.sine = Some((1e-3 * amp, hz))
+        }
         _ => {
-            eprintln!("--sine: expected AMPLITUDE_MM,FREQUENCY_HZ with 0 < AMPLITUDE_MM <= 200 and FREQUENCY_HZ > 0 (got {:?})", a.sine);
+            eprintln!(
+                "--sine: expected AMPLITUDE_MM,FREQUENCY_HZ with 0 < AMPLITUDE_MM <= 200 and 0 < FREQUENCY_HZ <= {} (got {:?})",
+                0.1 / cfg.ts,
+                a.sine
+            );
             std::process::exit(2);
         }
     }

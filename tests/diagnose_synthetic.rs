@@ -73,22 +73,24 @@ fn each_concealed_effect_is_named_and_measured_on_three_seeds() {
             };
             let fitted = if f.effect == name { param(&o, 0, pname) } else { f64::NAN };
             let (b, a) = (&f.fit_before[1], &f.fit_after[1]);
-            let mut ok = f.effect == name && (fitted - truth).abs() <= tol && a.rms_m < b.rms_m && a.nrmse_fit_pct > b.nrmse_fit_pct;
+            let ok = f.effect == name && (fitted - truth).abs() <= tol && a.rms_m < b.rms_m && a.nrmse_fit_pct > b.nrmse_fit_pct;
             // The dead band read the other way (play ↔ friction charge), against the truth's own
-            // velocity gain (K = 0.06 m/s per unit flow): within the parameter's tolerance plus
-            // 10 % for the re-fitted gain.
+            // velocity gain, within the parameter's own relative tolerance.
             let other = match name {
                 "coulomb_friction" => Some(("equivalent_play_m", 2.0 * truth * s::TRUTH_VELOCITY_GAIN)),
                 "backlash" => Some(("equivalent_breakaway_charge_v_s", 0.5 * truth / s::TRUTH_VELOCITY_GAIN)),
                 _ => None,
             };
-            if let (Some((dname, dtruth)), true) = (other, ok) {
+            let (mut equivalent, mut equivalent_ok) = (String::new(), true);
+            if let Some((dname, dtruth)) = other {
                 let got = f.derived.iter().find(|p| p.name == dname).map_or(f64::NAN, |p| p.value);
-                ok = (got / dtruth - 1.0).abs() <= tol / truth + 0.1;
+                equivalent_ok = (got / dtruth - 1.0).abs() <= tol / truth;
+                equivalent = format!("; {dname} = {got:.5} (from the truth {dtruth:.5})");
             }
+            let ok = ok && equivalent_ok;
             let row = format!(
                 "{name:>22} seed {seed}: top {} {pname} = {fitted:.5} (truth {truth}, ±{tol}); 0.5 s fit {:.2} → {:.2} % \
-                 (RMS {:.3} → {:.3} mm); findings {:?}",
+                 (RMS {:.3} → {:.3} mm){equivalent}; findings {:?}",
                 f.effect,
                 b.nrmse_fit_pct,
                 a.nrmse_fit_pct,

@@ -113,7 +113,10 @@ pub fn explain(i: &Inputs) -> Explained {
             derived.push(param("charge_travel_equivalent_m", travel, "m"));
             // The same dead band read as a play: exactly so on an integrator (the
             // `a_play_on_the_travel_is_a_charge_on_the_flow_of_an_integrator` test).
-            derived.push(param("equivalent_play_m", 2.0 * travel, "m"));
+            let gain_known = kv.is_finite() && kv > 0.0;
+            if gain_known {
+                derived.push(param("equivalent_play_m", 2.0 * travel, "m"));
+            }
             let u_full = p.base.deadzone.apply(p.ctx.u_absmax.max(breakaway_v + 0.1) - breakaway_v).abs().max(1e-9);
             derived.push(param("reversal_delay_at_largest_command_s", 2.0 * breakaway_charge_v_s / u_full, "s"));
             numbers.insert("breakaway_charge_v_s".into(), json!(breakaway_charge_v_s));
@@ -142,12 +145,15 @@ pub fn explain(i: &Inputs) -> Explained {
                 2.0 * breakaway_charge_v_s,
                 2e3 * breakaway_charge_v_s / u_full
             ));
-            text.push(format!(
-                "The recording alone cannot tell this from a play of {:.1} mm between the piston and the sensor: \
-                 where the velocity follows the flow, a dead band on the flow and one on the travel are the same. \
-                 If the friction cannot have grown, look for a loose coupling.",
-                2e3 * travel
-            ));
+            if gain_known {
+                text.push(format!(
+                    "Where the velocity follows the flow closely, a play of {:.1} mm between the piston and the \
+                     sensor leaves nearly the same trace (on an integrator a dead band on the flow and one on the \
+                     travel are the same): if this is more friction than the seals can hold, look for a loose \
+                     coupling.",
+                    2e3 * travel
+                ));
+            }
             format!(
                 "The model misses Coulomb friction: the pressure difference that holds it is worth {:.1} mm of travel \
                  (friction force ÷ air-spring stiffness; the model has no force scale), so every reversal first spends \
@@ -167,14 +173,17 @@ pub fn explain(i: &Inputs) -> Explained {
                 play_m * 1e3
             ));
             // The same dead band read as a friction charge (see the coulomb_friction arm).
-            let charge = 0.5 * play_m / kv.max(1e-12);
-            derived.push(param("equivalent_breakaway_charge_v_s", charge, "V·s"));
-            text.push(format!(
-                "Where the velocity follows the flow, the same dead band would come from a friction held by {:.3} V·s \
-                 of valve flow at each reversal; what tells them apart is how the motion resumes (at speed behind a \
-                 play, from rest behind a friction).",
-                2.0 * charge
-            ));
+            if kv.is_finite() && kv > 0.0 {
+                let charge = 0.5 * play_m / kv;
+                derived.push(param("equivalent_breakaway_charge_v_s", charge, "V·s"));
+                text.push(format!(
+                    "Where the velocity follows the flow closely, a friction with a breakaway charge of {charge:.3} \
+                     V·s (each reversal spending {:.3} V·s of valve flow to cross it) leaves nearly the same trace; \
+                     what tells them apart is how the motion resumes (at speed behind a play, from rest behind a \
+                     friction).",
+                    2.0 * charge
+                ));
+            }
             format!(
                 "The model misses a backlash (play) of about {:.2} mm between the piston and the measured position.",
                 play_m * 1e3

@@ -61,7 +61,7 @@ pub fn closed_loop(truth: &AugmentedModel, r: &[f64], seed: u64) -> Recording {
     let n = r.len();
     let mut u = Vec::with_capacity(n);
     let mut y = Vec::with_capacity(n);
-    let kp = 8.0 / 0.06;
+    let kp = 8.0 / TRUTH_VELOCITY_GAIN;
     let dz = truth.base.deadzone;
     let y0 = r[0];
     let mut sim = AugmentedSim::new(truth, y0);

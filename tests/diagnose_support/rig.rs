@@ -87,8 +87,9 @@ pub struct Case {
     pub steps: Recording,
 }
 
-/// How a case is produced: the identification settings, the step-test controller, and how many
-/// seconds of steps run as warm-up before the recorded [`STEPS_S`]. Rig effects that act at a
+/// How a case is produced: the identification settings, the step-test controller, the reference
+/// (the steps, or a sine), and how many seconds of it run as warm-up before the recorded
+/// [`STEPS_S`]. Rig effects that act at a
 /// time (a load change, a drift) count from the start of the warm-up.
 #[derive(Clone, Debug)]
 pub struct Pipeline {
