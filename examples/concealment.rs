@@ -1,8 +1,8 @@
 //! Why most effects stay hidden on the rig: how much each adds to the plain model's own 0.5 s-ahead
 //! error on the proofs' step test, once that model's dead zone and gain are re-fitted to the step
 //! test (the best the plain structure can do there), and how much the effect's own candidate then
-//! cuts — on the recording that has the effect and on a clean one. Backs README's "Not yet on the
-//! rig". Exhaustive grids with the standard k-step predictor (`epa simulate --horizon 50`), not the
+//! cuts — on the recording that has the effect and on a clean one. Backs "Not yet on the rig" in
+//! docs/diagnosis-on-the-rig.md. Exhaustive grids with the standard k-step predictor (`epa simulate --horizon 50`), not the
 //! diagnosis' criterion: a measurement of the data, independent of the search.
 //!
 //! Then where the clean floor sits: its share by time since the last reference step, and what a

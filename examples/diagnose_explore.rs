@@ -1,8 +1,9 @@
 //! Exploratory diagnosis runs on the virtual rig, through the proofs' pipeline: the plain model is
 //! identified on the healthy rig, the closed-loop PP step test (or, with `--sine`, a sine-tracking
-//! test) is recorded with the effects on, and `epa::diagnose` reads only the two. The options turn the knobs README's "Not yet on the rig"
-//! reports on (rig variant, ARX orders, step-test controller, warm-up, selection horizon). Not a test: it
-//! prints what the diagnosis finds, so a claim about an exploratory run can be re-run.
+//! test) is recorded with the effects on, and `epa::diagnose` reads only the two. The options turn
+//! the knobs docs/diagnosis-on-the-rig.md reports on (rig variant, ARX orders, step-test
+//! controller, reference, warm-up, selection horizon). Not a test: it prints what the diagnosis
+//! finds, so a claim about an exploratory run can be re-run.
 //!
 //! `cargo run --release --example diagnose_explore -- --effects "none;coulomb_friction=40" --na 5 --nb 5`
 #[path = "../tests/diagnose_support/rig.rs"]

@@ -1,8 +1,9 @@
 //! What an effect does to the rig's own step responses, before any model is involved: the proofs'
 //! step test run twice with the same model, controller, references and noise, once on the healthy
 //! rig and once with the effect on, and each step's rise times compared (time to 5 %, 50 % and
-//! 90 % of the step, error 2 s later). Backs the physical reading in README's "Not yet on the rig"
-//! (a heavier load starts later but overshoots sooner; friction delays the start).
+//! 90 % of the step, error 2 s later). Backs the physical reading in "Not yet on the rig"
+//! (docs/diagnosis-on-the-rig.md): a heavier load starts later but overshoots sooner; friction
+//! delays the start.
 //!
 //! `cargo run --release --example paired_steps -- [SEED] [EFFECT]`, e.g. `1 load_change=0:10`.
 #[path = "../tests/diagnose_support/rig.rs"]

@@ -4,7 +4,7 @@
 //! (load − piston). Then the plain model's 0.5 s-ahead RMS (`epa simulate --horizon 50`) on the
 //! measured load and on the piston itself: if the piston were as predictable as the clean rig, a
 //! play candidate (piston model + gap) could win back the difference. `W_M = 0` gives the clean rig.
-//! Backs README's "Not yet on the rig".
+//! Backs "Not yet on the rig" in docs/diagnosis-on-the-rig.md.
 //!
 //! `cargo run --release --example play_trace -- [SEED] [W_M]`
 #[path = "../tests/diagnose_support/rig.rs"]

@@ -12,7 +12,7 @@
 //! is on the face that drags it; otherwise the offset stays) and "…, and moving where the model
 //! moves fast" (inside the gap the offset follows the model's own step where that exceeds
 //! 20 mm/s); and two that move the offset by the model's noise-free free-run steps instead, as a
-//! friction charge's state moves. Backs README's "Not yet on the rig".
+//! friction charge's state moves. Backs "Not yet on the rig" in docs/diagnosis-on-the-rig.md.
 //!
 //! `cargo run --release --example sensor_play -- [SEED] [W_M]`
 #[path = "../tests/diagnose_support/rig.rs"]

@@ -1,8 +1,8 @@
 //! How far the plain Hammerstein model's static characteristic is from the healthy virtual rig's:
 //! the rig held at a constant command (open loop) against the model identified the way the
 //! diagnosis rig proofs identify it (tests/diagnose_support/rig.rs), and the command distribution
-//! of the proofs' closed-loop step test. Backs README's "One cause, measured" (the plain model's
-//! floor on the rig).
+//! of the proofs' closed-loop step test. Backs "One cause of the floor, measured" in
+//! docs/diagnosis-on-the-rig.md (the plain model's floor on the rig).
 //!
 //! `cargo run --release --example valve_characteristic -- [SEED]`
 #[path = "../tests/diagnose_support/rig.rs"]

@@ -175,7 +175,7 @@ fn rich_model_clean_rig_gives_no_finding() {
 }
 
 /// The valve's driver clips at ±3 V instead of ±5 V (a worn driver, a wrong supply to the
-/// amplifier). With the proofs' third-order model it is not found (README, "Not yet on the rig");
+/// amplifier). With the proofs' third-order model it is not found (docs/diagnosis-on-the-rig.md, "Not yet on the rig");
 /// with the richer one it is named on 5 of 5 seeds at 2.70–3.21 V (7 of 8 on seeds 1–8, the
 /// eighth silent). Tolerance ±0.4 V; at least 4 of 5.
 #[test]
@@ -220,7 +220,7 @@ fn rich_model_dead_time_is_named_and_measured() {
 /// other finding must be one of the two. Without the drift candidate it was named on 8 of 8 seeds
 /// at 17.3–20.0 s and × 2.96–3.47. +10 kg is fitted at the right time and size (17.4–20.8 s,
 /// × 2.22–2.41 on seeds 1–4) but stays below the acceptance thresholds; +15 kg is named on 1 of 4
-/// (README, the richer model).
+/// (docs/diagnosis-on-the-rig.md, the richer model).
 #[test]
 fn rich_model_load_change_is_named_located_and_measured() {
     let cfg = pipe::rig_config();
@@ -289,7 +289,7 @@ fn supply_pressure_sets_the_identified_air_spring() {
 /// a valve saturation (twice: the sagging supply starves the large commands) or a softer air spring
 /// throughout (`air_compressibility`: 537 kPa at the start is already softer than the model's),
 /// which this test does not forbid — a weaker claim than the other rig proofs'. At −5 kPa/s it is named on
-/// 1 of 6 (README).
+/// 1 of 6 (docs/diagnosis-on-the-rig.md).
 #[test]
 fn rich_model_supply_pressure_drift_is_named_and_measured() {
     let cfg = pipe::rig_config();
@@ -339,7 +339,7 @@ fn rich_model_supply_pressure_drift_is_named_and_measured() {
 /// 26–27 rad/s without it (the mid-stroke stiffness, `air_spring_n_per_m`, gives ×0.71 in
 /// frequency). The diagnosis fits the model's spring at 15.2–16.3 rad/s on seeds 2–6 of 1–6,
 /// asserted ±15 % of that truth; seed 1 reads the extra lag as a 37 ms dead time, which the test
-/// allows (and only that). At 0.2 L it is named on 2 of 6 (README).
+/// allows (and only that). At 0.2 L it is named on 2 of 6 (docs/diagnosis-on-the-rig.md).
 #[test]
 fn rich_model_air_compressibility_is_named_and_measured() {
     use epa::model::mode::spring_frequency;
@@ -400,7 +400,7 @@ fn air_spring_n_per_m(cfg: &RigConfig) -> f64 {
 /// pressure, `air_spring_n_per_m`: 11 mm for 40 N), ±35 % for the chamber pressures and the
 /// position in the stroke it does not know. With the richer model it is named on 4 of seeds 1–5;
 /// a clean rig fits a charge of a quarter of it and is rejected. The third-order model does not
-/// find it (README).
+/// find it (docs/diagnosis-on-the-rig.md).
 #[test]
 fn rich_model_coulomb_friction_is_named_and_measured() {
     let cfg = pipe::rig_config();

@@ -24,7 +24,7 @@ pub const IDENT_S: f64 = 40.0;
 /// instead of the default 350, which also counts the load carriage). The proofs were established
 /// on this lower-friction cylinder; on the default rig the plain model fits a clean step test
 /// better (0.5 s-ahead RMS ≈ 5 mm instead of ≈ 8 mm); there the dead-time proof holds with a
-/// 5–7 ms low bias, while a 0.8 direction asymmetry is not found (README, "When the rig disagrees").
+/// 5–7 ms low bias, while a 0.8 direction asymmetry is not found (docs/diagnosis-on-the-rig.md).
 pub fn rig_config() -> RigConfig {
     RigConfig { viscous_n_s_per_m: 100.0, ..RigConfig::default() }
 }
