@@ -12,7 +12,8 @@
 //! rig and dead-time proof are checked as well, and so are Coulomb friction, a load change (a
 //! heavier moving mass), a supply-pressure drift and extra dead volume (air compressibility); the
 //! last three are told apart less well than the rest, so their tests allow what they are taken for
-//! (stated at each test).
+//! (stated at each test). One more test measures what the diagnosis sees of a play in the sensor's
+//! coupling, the dead band it widens; that is not the backlash proof, which is still missing.
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
@@ -460,6 +461,51 @@ fn rich_model_friction_charge_grows_with_the_force() {
         eprintln!("seed {seed}: charge at +20 / +40 / +60 N = {c:?} V·s");
         assert!(c.iter().all(|v| v.is_finite()), "seed {seed}: friction not named at every force: {c:?}");
         assert!(c[0] < c[1] && c[1] < c[2], "seed {seed}: charge does not grow with the force: {c:?}");
+    }
+}
+
+/// Not the backlash proof (docs/diagnosis-on-the-rig.md, "Not yet on the rig"): what the diagnosis
+/// does see of a play on the rig. To a flow-controlled cylinder a play and a friction charge are
+/// one dead band (tests/diagnose_augmented.rs), the healthy rig has one of its own (its seals),
+/// and dead bands in series add. So on a sine-tracking test (slow reversals), with the friction
+/// candidate the only one, a 3 mm play in the sensor's coupling must widen the measured band, as
+/// the play it equals (`equivalent_play_m`), by about 3 mm: between 0.7 and 1.8 × the play on each
+/// of seeds 1–3 (1.0–1.5 × today, from 5.8–6.7 mm on the healthy rig).
+#[test]
+fn a_sensor_play_on_the_rig_widens_the_dead_band_by_about_the_play() {
+    let cfg = pipe::rig_config();
+    let pipeline = pipe::Pipeline { sine: Some((0.03, 0.3)), ..pipe::Pipeline::rich(&cfg) };
+    let play = 0.003;
+    let jobs: Vec<(u64, f64)> = SEEDS.iter().flat_map(|&s| [0.0, play].map(|w| (s, w))).collect();
+    let bands: Vec<(u64, f64, f64)> = jobs
+        .par_iter()
+        .map(|&(seed, w)| {
+            let effects = Effects { sensor_backlash: (w > 0.0).then_some(w), ..Effects::none() };
+            let case = pipe::record_with(&cfg, &effects, seed, &pipeline);
+            let opts =
+                epa::diagnose::Options { seed, candidates: vec!["coulomb_friction".into()], ..Default::default() };
+            let d = epa::diagnose::diagnose(&case.model, &case.steps, &opts, &|_| {}).expect("diagnosis").diagnosis;
+            let band = d
+                .findings
+                .first()
+                .and_then(|f| f.derived.iter().find(|p| p.name == "equivalent_play_m"))
+                .map_or(f64::NAN, |p| p.value);
+            (seed, w, band)
+        })
+        .collect();
+    for seed in SEEDS {
+        let band = |w: f64| bands.iter().find(|b| b.0 == seed && b.1 == w).map_or(f64::NAN, |b| b.2);
+        let (healthy, with_play) = (band(0.0), band(play));
+        let growth = (with_play - healthy) / play;
+        eprintln!(
+            "seed {seed}: band as a play {:.2} mm healthy, {:.2} mm with 3 mm of play: × {growth:.2}",
+            1e3 * healthy,
+            1e3 * with_play
+        );
+        assert!(
+            (0.7..=1.8).contains(&growth),
+            "seed {seed}: the band grew by {growth:.2} × the play, expected 0.7–1.8"
+        );
     }
 }
 
