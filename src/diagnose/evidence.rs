@@ -157,9 +157,14 @@ pub fn explain(i: &Inputs) -> Explained {
             format!(
                 "The model misses Coulomb friction: the pressure difference that holds it is worth {:.1} mm of travel \
                  (friction force ÷ air-spring stiffness; the model has no force scale), so every reversal first spends \
-                 {:.3} V·s of valve flow swinging it.",
+                 {:.3} V·s of valve flow swinging it.{}",
                 1e3 * travel,
-                2.0 * breakaway_charge_v_s
+                2.0 * breakaway_charge_v_s,
+                if gain_known {
+                    format!(" A play of {:.1} mm between piston and sensor would look nearly the same.", 2e3 * travel)
+                } else {
+                    String::new()
+                }
             )
         }
         Effect::Backlash { play_m } => {
@@ -185,8 +190,16 @@ pub fn explain(i: &Inputs) -> Explained {
                 ));
             }
             format!(
-                "The model misses a backlash (play) of about {:.2} mm between the piston and the measured position.",
-                play_m * 1e3
+                "The model misses a backlash (play) of about {:.2} mm between the piston and the measured position.{}",
+                play_m * 1e3,
+                if kv.is_finite() && kv > 0.0 {
+                    format!(
+                        " A friction with a breakaway charge of {:.3} V·s would look nearly the same.",
+                        0.5 * play_m / kv
+                    )
+                } else {
+                    String::new()
+                }
             )
         }
         Effect::SupplyPressureDrift { pressure_rate_per_s: rate } => {
