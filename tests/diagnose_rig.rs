@@ -6,7 +6,7 @@
 //! three leaves silent): a clean rig gives no finding; with a concealed effect every finding,
 //! whenever there is one, names that effect (never another), the top one's parameter lies within
 //! the stated tolerance of the rig's truth, and the held-out 0.5 s-ahead fit improves; and the
-//! effect is named on at least 3 seeds (the rest stay silent). One test
+//! effect is named on at least 3 seeds (4 where a test says so; the rest stay silent). One test
 //! has two effects at once (dead time + direction asymmetry). Valve saturation is proven with the
 //! richer model (`pipe::Pipeline::rich`, fifth-order ARX and a step-test warm-up), whose clean
 //! rig and dead-time proof are checked as well, and so are Coulomb friction, a load change (a
@@ -165,7 +165,8 @@ fn default_rig_end_stop_is_named_with_its_position() {
 }
 
 /// The richer pipeline (`pipe::Pipeline::rich`: fifth-order ARX, 9 s of warm-up steps) must stay
-/// silent on a healthy rig too: seeds 1–5 here; 1–8 give no finding today.
+/// silent on a healthy rig too: seeds 1–5 here. Of seeds 6–12, 6 and 12 name a small friction charge,
+/// the rig's own seal friction, which the plain model lacks (docs/diagnosis-on-the-rig.md).
 #[test]
 fn rich_model_clean_rig_gives_no_finding() {
     let cfg = pipe::rig_config();
@@ -467,8 +468,8 @@ fn rich_model_friction_charge_grows_with_the_force() {
 /// Not the backlash proof (docs/diagnosis-on-the-rig.md, "Not yet on the rig"): what the diagnosis
 /// does see of a play on the rig. To a flow-controlled cylinder a play and a friction charge are
 /// one dead band (tests/diagnose_augmented.rs), the healthy rig has one of its own (its seals),
-/// and dead bands in series add. So on a sine-tracking test (slow reversals), with the friction
-/// candidate the only one, a 3 mm play in the sensor's coupling must widen the measured band, as
+/// and dead bands in series add. So on a sine-tracking test (slow reversals; the richer pipeline,
+/// `Pipeline::rich`, with the sine as its reference), with the friction candidate the only one, a 3 mm play in the sensor's coupling must widen the measured band, as
 /// the play it equals (`equivalent_play_m`), by about 3 mm: between 0.7 and 1.8 × the play on each
 /// of seeds 1–3 (1.0–1.5 × today, from 5.8–6.7 mm on the healthy rig).
 #[test]
@@ -488,6 +489,7 @@ fn a_sensor_play_on_the_rig_widens_the_dead_band_by_about_the_play() {
             let band = d
                 .findings
                 .first()
+                .filter(|f| f.effect == "coulomb_friction")
                 .and_then(|f| f.derived.iter().find(|p| p.name == "equivalent_play_m"))
                 .map_or(f64::NAN, |p| p.value);
             (seed, w, band)
@@ -496,6 +498,8 @@ fn a_sensor_play_on_the_rig_widens_the_dead_band_by_about_the_play() {
     for seed in SEEDS {
         let band = |w: f64| bands.iter().find(|b| b.0 == seed && b.1 == w).map_or(f64::NAN, |b| b.2);
         let (healthy, with_play) = (band(0.0), band(play));
+        assert!(healthy.is_finite(), "seed {seed}: no friction band found on the healthy rig");
+        assert!(with_play.is_finite(), "seed {seed}: no friction band found with the play");
         let growth = (with_play - healthy) / play;
         eprintln!(
             "seed {seed}: band as a play {:.2} mm healthy, {:.2} mm with 3 mm of play: × {growth:.2}",

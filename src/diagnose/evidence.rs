@@ -161,7 +161,10 @@ pub fn explain(i: &Inputs) -> Explained {
                 1e3 * travel,
                 2.0 * breakaway_charge_v_s,
                 if gain_known {
-                    format!(" A play of {:.1} mm between piston and sensor would look nearly the same.", 2e3 * travel)
+                    format!(
+                        " A play of {:.1} mm between the piston and the sensor would look nearly the same.",
+                        2e3 * travel
+                    )
                 } else {
                     String::new()
                 }
@@ -178,8 +181,8 @@ pub fn explain(i: &Inputs) -> Explained {
                 play_m * 1e3
             ));
             // The same dead band read as a friction charge (see the coulomb_friction arm).
-            if kv.is_finite() && kv > 0.0 {
-                let charge = 0.5 * play_m / kv;
+            let charge = (kv.is_finite() && kv > 0.0).then(|| 0.5 * play_m / kv);
+            if let Some(charge) = charge {
                 derived.push(param("equivalent_breakaway_charge_v_s", charge, "V·s"));
                 text.push(format!(
                     "Where the velocity follows the flow closely, a friction with a breakaway charge of {charge:.3} \
@@ -192,13 +195,12 @@ pub fn explain(i: &Inputs) -> Explained {
             format!(
                 "The model misses a backlash (play) of about {:.2} mm between the piston and the measured position.{}",
                 play_m * 1e3,
-                if kv.is_finite() && kv > 0.0 {
-                    format!(
-                        " A friction with a breakaway charge of {:.3} V·s would look nearly the same.",
-                        0.5 * play_m / kv
-                    )
-                } else {
-                    String::new()
+                match charge {
+                    Some(c) => format!(
+                        " A friction whose reversals each spend {:.3} V·s of valve flow would look nearly the same.",
+                        2.0 * c
+                    ),
+                    None => String::new(),
                 }
             )
         }
