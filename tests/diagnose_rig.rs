@@ -53,6 +53,16 @@ fn diagnose_each_seed_with(
         .collect()
 }
 
+/// A finding's parameter or derived number `name` (NaN when it has none).
+fn number(f: &epa::diagnose::Finding, name: &str) -> f64 {
+    f.parameters.iter().chain(&f.derived).find(|p| p.name == name).map_or(f64::NAN, |p| p.value)
+}
+
+/// `name` of the top finding when that is Coulomb friction (NaN otherwise).
+fn top_friction(d: &epa::diagnose::Diagnosis, name: &str) -> f64 {
+    d.findings.first().filter(|f| f.effect == "coulomb_friction").map_or(f64::NAN, |f| number(f, name))
+}
+
 /// Checks the claim above for one effect: right name or silence, parameter `param` in `truth`,
 /// held-out fit improved, named on at least `min_named` of `seeds`; on the proofs' rig.
 fn named_or_silent(
@@ -95,7 +105,7 @@ fn named_or_silent_with(
             eprintln!("{spec} seed {seed}: no finding");
             continue;
         };
-        let value = top.parameters.iter().find(|p| p.name == param).map_or(f64::NAN, |p| p.value);
+        let value = number(top, param);
         let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
         eprintln!(
             "{spec} seed {seed}: top {} {param} = {value:.4} (truth {truth:?}); 0.5 s RMS {before:.4} → {after:.4} m",
@@ -240,7 +250,7 @@ fn rich_model_load_change_is_named_located_and_measured() {
             eprintln!("load_change seed {seed}: findings {names:?}");
             continue;
         };
-        let value = |name: &str| top.parameters.iter().find(|p| p.name == name).map_or(f64::NAN, |p| p.value);
+        let value = |name: &str| number(top, name);
         let (at, mu) = (value("at_s"), value("mass_factor"));
         let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
         eprintln!(
@@ -320,8 +330,8 @@ fn rich_model_supply_pressure_drift_is_named_and_measured() {
             eprintln!("supply drift seed {seed}: read as {}", top.effect);
             continue;
         }
-        let rate = top.parameters.iter().find(|p| p.name == "pressure_rate_per_s").map_or(f64::NAN, |p| p.value);
-        let pa_s = top.derived.iter().find(|p| p.name == "supply_pressure_rate_pa_s").map_or(f64::NAN, |p| p.value);
+        let rate = number(top, "pressure_rate_per_s");
+        let pa_s = number(top, "supply_pressure_rate_pa_s");
         let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
         eprintln!("supply drift seed {seed}: {rate:.5} /s = {pa_s:.0} Pa/s (truth {truth:.5}, {rate_pa_s}); 0.5 s RMS {before:.4} → {after:.4} m");
         assert!((rate - truth).abs() <= 0.15 * truth.abs(), "seed {seed}: rate {rate:.5} /s, truth {truth:.5} ± 15 %");
@@ -374,7 +384,7 @@ fn rich_model_air_compressibility_is_named_and_measured() {
             eprintln!("air_compressibility seed {seed}: findings {names:?}");
             continue;
         };
-        let wn = top.parameters.iter().find(|p| p.name == "wn_rad_s").map_or(f64::NAN, |p| p.value);
+        let wn = number(top, "wn_rad_s");
         let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
         eprintln!("air_compressibility seed {seed}: spring {wn:.2} rad/s (identified with the volume: {truth:.2}); 0.5 s RMS {before:.4} → {after:.4} m");
         assert!((wn - truth).abs() <= 0.15 * truth, "seed {seed}: wn = {wn:.2} rad/s, truth {truth:.2} ± 15 %");
@@ -413,7 +423,7 @@ fn rich_model_coulomb_friction_is_named_and_measured() {
             eprintln!("coulomb_friction seed {seed}: no finding");
             continue;
         };
-        let travel = top.derived.iter().find(|p| p.name == "charge_travel_equivalent_m").map_or(f64::NAN, |p| p.value);
+        let travel = number(top, "charge_travel_equivalent_m");
         let (before, after) = (top.fit_before[1].rms_m, top.fit_after[1].rms_m);
         eprintln!(
             "coulomb_friction seed {seed}: top {} travel {:.2} mm (physics {:.2} mm); 0.5 s RMS {before:.4} → {after:.4} m",
@@ -448,12 +458,7 @@ fn rich_model_friction_charge_grows_with_the_force() {
             let mut effects = Effects::none();
             effects.parse_assignment(&format!("coulomb_friction={force}")).unwrap();
             let d = pipe::run(&pipe::record_with(&cfg, &effects, seed, &pipeline), seed).diagnosis;
-            let charge = d
-                .findings
-                .first()
-                .filter(|f| f.effect == "coulomb_friction")
-                .and_then(|f| f.parameters.iter().find(|p| p.name == "breakaway_charge_v_s"))
-                .map_or(f64::NAN, |p| p.value);
+            let charge = top_friction(&d, "breakaway_charge_v_s");
             (seed, force, charge)
         })
         .collect();
@@ -469,9 +474,10 @@ fn rich_model_friction_charge_grows_with_the_force() {
 /// does see of a play on the rig. To a flow-controlled cylinder a play and a friction charge are
 /// one dead band (tests/diagnose_augmented.rs), the healthy rig has one of its own (its seals),
 /// and dead bands in series add. So on a sine-tracking test (slow reversals; the richer pipeline,
-/// `Pipeline::rich`, with the sine as its reference), with the friction candidate the only one, a 3 mm play in the sensor's coupling must widen the measured band, as
-/// the play it equals (`equivalent_play_m`), by about 3 mm: between 0.7 and 1.8 × the play on each
-/// of seeds 1–3 (1.0–1.5 × today, from 5.8–6.7 mm on the healthy rig).
+/// `Pipeline::rich`, with the sine as its reference), with the friction candidate the only one, a
+/// 3 mm play in the sensor's coupling must widen the measured band, as the play it equals
+/// (`equivalent_play_m`), by about 3 mm: between 0.7 and 1.8 × the play on each of seeds 1–3
+/// (1.0–1.5 × today, from 5.8–6.7 mm on the healthy rig).
 #[test]
 fn a_sensor_play_on_the_rig_widens_the_dead_band_by_about_the_play() {
     let cfg = pipe::rig_config();
@@ -486,12 +492,7 @@ fn a_sensor_play_on_the_rig_widens_the_dead_band_by_about_the_play() {
             let opts =
                 epa::diagnose::Options { seed, candidates: vec!["coulomb_friction".into()], ..Default::default() };
             let d = epa::diagnose::diagnose(&case.model, &case.steps, &opts, &|_| {}).expect("diagnosis").diagnosis;
-            let band = d
-                .findings
-                .first()
-                .filter(|f| f.effect == "coulomb_friction")
-                .and_then(|f| f.derived.iter().find(|p| p.name == "equivalent_play_m"))
-                .map_or(f64::NAN, |p| p.value);
+            let band = top_friction(&d, "equivalent_play_m");
             (seed, w, band)
         })
         .collect();
