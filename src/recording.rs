@@ -156,7 +156,7 @@ impl Recording {
         Ok(())
     }
 
-    /// Write as CSV: time,[r,]u,y then the extra columns. Full precision (round-trips exactly).
+    /// Write as CSV: `time,[r,]u,y` then the extra columns. Full precision (round-trips exactly).
     pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
         let mut w = csv::Writer::from_path(path)?;
         let mut header = vec!["time".to_string()];

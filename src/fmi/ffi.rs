@@ -10,7 +10,7 @@
 //! nothing here creates threads or thread-local destructors, so the host may dlclose the library.
 //!
 //! Hot path (fmi2Get/Set*, fmi2DoStep): no heap allocation and no lock. The liveness check reads
-//! a few atomics ([`is_live`]); messages are only formatted when a call fails or logAll is on.
+//! a few atomics (`is_live`); messages are only formatted when a call fails or logAll is on.
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
 use std::any::{Any, TypeId};

@@ -130,7 +130,7 @@ pub struct Identification {
     pub model: Hammerstein,
     /// Sample period, s.
     pub ts: f64,
-    /// Operating point of the ARX (= y[0] of the recording), m.
+    /// Operating point of the ARX (= `y[0]` of the recording), m.
     pub y0: f64,
     /// Figures on the held-out tail.
     pub fit: FitFigures,
