@@ -13,7 +13,8 @@
 //! heavier moving mass), a supply-pressure drift and extra dead volume (air compressibility); the
 //! last three are told apart less well than the rest, so their tests allow what they are taken for
 //! (stated at each test). One more test measures what the diagnosis sees of a play in the sensor's
-//! coupling, the dead band it widens; that is not the backlash proof, which is still missing.
+//! coupling, the dead band it widens; that is not the backlash proof, which is still missing. And
+//! one checks that a sine-tracking test names none of the dynamics one frequency cannot tell apart.
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
@@ -478,6 +479,39 @@ fn rich_model_friction_charge_grows_with_the_force() {
 /// 3 mm play in the sensor's coupling must widen the measured band, as the play it equals
 /// (`equivalent_play_m`), by about 3 mm: between 0.7 and 1.8 × the play on each of seeds 1–3
 /// (1.0–1.5 × today, from 5.8–6.7 mm on the healthy rig).
+/// On a sine-tracking test the motion is one frequency, where a dead time, a softer air spring and
+/// a heavier load only shift the phase, as the plain model's own small lag errors do. Before the
+/// one-frequency rule (`diagnose::plausible`) the healthy rig's 1 Hz sine named a 23–36 ms dead
+/// time on each of seeds 1–4, and the richer model's 0.3 Hz sine with +20 N of friction one of
+/// 121–142 ms on each of seeds 1–3. None of the three may be named, and each says why.
+#[test]
+fn a_sine_test_names_no_dynamics_it_cannot_tell_apart() {
+    let cfg = pipe::rig_config();
+    let fast = pipe::Pipeline { sine: Some((0.02, 1.0)), ..pipe::Pipeline::proofs(&cfg) };
+    let slow = pipe::Pipeline { sine: Some((0.03, 0.3)), ..pipe::Pipeline::rich(&cfg) };
+    let runs =
+        [(&fast, &[1, 2, 3, 4][..], None, "1.00 Hz"), (&slow, &[1, 2, 3][..], Some("coulomb_friction=20"), "0.30 Hz")];
+    for (pipeline, seeds, spec, hz) in runs {
+        for (seed, d) in diagnose_each_seed_with(&cfg, pipeline, seeds, spec) {
+            let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
+            eprintln!("{hz} sine, {spec:?}, seed {seed}: findings {names:?}");
+            assert!(
+                d.summary.contains(&format!("one sinusoid of {hz}")),
+                "{hz}, seed {seed}: the summary does not say so"
+            );
+            for effect in ["dead_time", "air_compressibility", "load_change"] {
+                assert!(
+                    !names.contains(&effect),
+                    "{hz}, seed {seed}: {effect} named on a one-frequency test ({names:?})"
+                );
+                let r = d.rejected.iter().find(|r| r.effect == effect).expect("every candidate is scored");
+                let why = format!("one sinusoid of {hz}");
+                assert!(r.reason.contains(&why), "{hz}, seed {seed}: {effect} rejected for {}", r.reason);
+            }
+        }
+    }
+}
+
 #[test]
 fn a_sensor_play_on_the_rig_widens_the_dead_band_by_about_the_play() {
     let cfg = pipe::rig_config();

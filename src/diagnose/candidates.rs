@@ -1,6 +1,7 @@
 //! The effect library as fitting candidates: which parameters are fitted, their data-driven bounds,
 //! and the "no effect" point each search starts from (so a fitted candidate is never worse than none).
 
+use super::signals::Sinusoid;
 use crate::model::augmented::Effect;
 
 /// Smallest extra dead time (in samples) the dead-time candidate may have.
@@ -23,6 +24,8 @@ pub struct Context {
     /// The model's own air spring, natural frequency (rad/s) and damping ratio; `None` when its
     /// ARX has none (a first-order velocity lag).
     pub spring: Option<(f64, f64)>,
+    /// The measured position's dominant sinusoid: how much of the motion is one frequency.
+    pub motion: Sinusoid,
 }
 
 impl Context {
@@ -183,6 +186,7 @@ mod tests {
             noise: 5e-5,
             v_rest: 0.005,
             spring: None,
+            motion: Sinusoid::NONE,
         }
     }
 

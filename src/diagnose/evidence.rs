@@ -405,6 +405,7 @@ pub fn overall_summary(
     fin: &[HeldOutFit],
     loc: &Localisation,
     null: &GainRefit,
+    motion: &super::signals::Sinusoid,
 ) -> String {
     let h = given.get(1).map_or(0.0, |f| f.horizon_s);
     let mut s = String::new();
@@ -437,6 +438,14 @@ pub fn overall_summary(
                 100.0 * (1.0 - n.rms_m / g.rms_m)
             );
         }
+    }
+    if motion.share >= super::plausible::ONE_FREQUENCY_SHARE {
+        s += &format!(
+            "Note: the position is {:.0} % one sinusoid of {:.2} Hz, so a dead time, a softer air spring and a heavier load \
+             were not judged (at one frequency each only shifts the phase); a step test judges them.\n",
+            100.0 * motion.share,
+            motion.hz
+        );
     }
     if let Some(t) = loc.text.first() {
         s += &format!("Where: {}\n", capitalise(t));

@@ -133,6 +133,7 @@ pub fn diagnose(
         noise,
         v_rest: locate::rest_velocity(noise, ts),
         spring: crate::model::mode::ModeShift::new(&given.base.arx, ts).and_then(|m| m.spring()),
+        motion: signals::dominant_sinusoid(y, ts),
     };
 
     // Split: alternate blocks, every third one held out.
@@ -290,7 +291,8 @@ pub fn diagnose(
     ));
     augmented.fit = None;
 
-    let summary = evidence::overall_summary(&findings, &fit_given, &fit_final, &localisation, &gain_refit);
+    let summary =
+        evidence::overall_summary(&findings, &fit_given, &fit_final, &localisation, &gain_refit, &problem.ctx.motion);
     let series = report::Series::new(
         &problem,
         &given_stage,

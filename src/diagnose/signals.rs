@@ -125,6 +125,73 @@ pub fn trend(t: &[f64], e: &[f64], idx: &[usize]) -> (f64, f64, f64) {
     (me - b * mt, b, r2)
 }
 
+/// The one sinusoid that explains most of a signal's variance about its mean.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sinusoid {
+    /// Share of the variance it explains (0…1).
+    pub share: f64,
+    pub hz: f64,
+}
+
+impl Sinusoid {
+    /// No sinusoid (a constant or too short a signal).
+    pub const NONE: Sinusoid = Sinusoid { share: 0.0, hz: f64::NAN };
+}
+
+/// The dominant sinusoid of `x` (sampled at `ts`): least squares of one sine and cosine pair on a
+/// frequency grid of a quarter of the record's resolution, from two whole periods in the record
+/// to a tenth of the sampling rate. Tells a recording that shows one frequency only (a sine test)
+/// from one with many (steps): at one frequency every lag reads as a delay.
+pub fn dominant_sinusoid(x: &[f64], ts: f64) -> Sinusoid {
+    let n = x.len();
+    let none = Sinusoid::NONE;
+    if n < 8 || !(ts > 0.0) {
+        return none;
+    }
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let d: Vec<f64> = x.iter().map(|v| v - mean).collect();
+    let sst: f64 = d.iter().map(|v| v * v).sum();
+    if !(sst > 0.0) {
+        return none;
+    }
+    let share_at = |f: f64| {
+        // cos/sin of w·k by rotation (exact enough over a recording's length).
+        let (sw, cw) = (std::f64::consts::TAU * f * ts).sin_cos();
+        let (mut s, mut c) = (0.0f64, 1.0f64);
+        let (mut ss, mut cc, mut sc, mut xs, mut xc) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for v in &d {
+            ss += s * s;
+            cc += c * c;
+            sc += s * c;
+            xs += v * s;
+            xc += v * c;
+            (s, c) = (s * cw + c * sw, c * cw - s * sw);
+        }
+        let det = ss * cc - sc * sc;
+        if det > 0.0 {
+            ((xs * cc - xc * sc) * xs + (xc * ss - xs * sc) * xc) / det / sst
+        } else {
+            0.0
+        }
+    };
+    let span = n as f64 * ts;
+    let (lo, hi, step) = (2.0 / span, 0.1 / ts, 0.25 / span);
+    let best_of = |fs: &mut dyn Iterator<Item = f64>| {
+        fs.map(|f| Sinusoid { share: share_at(f), hz: f }).fold(none, |b, s| if s.share > b.share { s } else { b })
+    };
+    let coarse = best_of(&mut (0..).map(|i| lo + i as f64 * step).take_while(|&f| f <= hi));
+    if coarse.share <= 0.0 {
+        return none;
+    }
+    // Between grid points a sinusoid loses up to 5 % of its share: refine around the best one.
+    let fine = best_of(&mut (-8..=8).map(|i| coarse.hz + i as f64 * step / 8.0).filter(|&f| f >= lo && f <= hi));
+    if fine.share > coarse.share {
+        fine
+    } else {
+        coarse
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -171,6 +238,29 @@ mod tests {
             assert!((s[3 + i] - e / 21.0).abs() < 1e-12, "{i}");
         }
         let _ = d;
+    }
+
+    /// Against the Fourier series: a sine is all fundamental, a square wave 8/π² of its variance
+    /// at the fundamental, a triangle 96/π⁴, white noise next to none.
+    #[test]
+    fn dominant_sinusoid_of_a_sine_a_square_a_triangle_and_noise() {
+        // Between the grid's points (a quarter of 1/40 s).
+        let (ts, n, hz) = (0.01, 4000, 0.7531);
+        let phase = |k: usize| (hz * k as f64 * ts).fract();
+        let sine: Vec<f64> = (0..n).map(|k| 0.3 + (std::f64::consts::TAU * phase(k)).sin()).collect();
+        let square: Vec<f64> = (0..n).map(|k| if phase(k) < 0.5 { 1.0 } else { -1.0 }).collect();
+        let triangle: Vec<f64> = (0..n).map(|k| (4.0 * phase(k) - 2.0).abs() - 1.0).collect();
+        let pi2 = std::f64::consts::PI.powi(2);
+        for (x, share) in [(&sine, 1.0), (&square, 8.0 / pi2), (&triangle, 96.0 / (pi2 * pi2))] {
+            let d = dominant_sinusoid(x, ts);
+            assert!((d.share - share).abs() < 0.01, "{d:?} against {share}");
+            assert!((d.hz - hz).abs() < 0.002, "{d:?}");
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let nd = Normal::new(0.0, 1.0).unwrap();
+        let w: Vec<f64> = (0..n).map(|_| nd.sample(&mut rng)).collect();
+        assert!(dominant_sinusoid(&w, ts).share < 0.01);
+        assert_eq!(dominant_sinusoid(&[1.0; 100], ts).share, 0.0);
     }
 
     #[test]
