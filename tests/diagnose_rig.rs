@@ -14,7 +14,8 @@
 //! last three are told apart less well than the rest, so their tests allow what they are taken for
 //! (stated at each test). One more test measures what the diagnosis sees of a play in the sensor's
 //! coupling, the dead band it widens; that is not the backlash proof, which is still missing. And
-//! one checks that a sine-tracking test names none of the dynamics one frequency cannot tell apart.
+//! one checks that a sine-tracking test names none of the dynamics one frequency cannot tell apart,
+//! one that the healthy rig's identification recordings give no finding.
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
@@ -131,6 +132,31 @@ fn clean_rig_gives_no_finding() {
 
 /// The default rig (carriage friction, 350 N·s/m), where the dead-time and end-stop proofs are
 /// re-established (see `pipe::rig_config`): a healthy default rig must give no finding.
+/// The recording a model was identified from, and another one like it from another excitation
+/// seed, hold nothing the model lacks: the rig did not change. Both pipelines' models, seeds 1–3.
+#[test]
+fn identification_recordings_of_the_healthy_rig_give_no_finding() {
+    let cfg = pipe::rig_config();
+    let jobs: Vec<(bool, u64, u64)> = [false, true]
+        .into_iter()
+        .flat_map(|rich| SEEDS.iter().flat_map(move |&s| [(rich, s, s), (rich, s, s + 500)]))
+        .collect();
+    let none = Effects::none();
+    let found: Vec<String> = jobs
+        .par_iter()
+        .filter_map(|&(rich, seed, rec_seed)| {
+            let pipeline = if rich { pipe::Pipeline::rich(&cfg) } else { pipe::Pipeline::proofs(&cfg) };
+            let model = pipe::identify_rig(&cfg, &none, seed, &pipeline.ident);
+            let rec = pipe::ident_recording(&cfg, &none, rec_seed);
+            let opts = epa::diagnose::Options { seed, ..Default::default() };
+            let d = epa::diagnose::diagnose(&model, &rec, &opts, &|_| {}).expect("diagnosis").diagnosis;
+            let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
+            (!names.is_empty()).then(|| format!("rich {rich}, model seed {seed}, recording seed {rec_seed}: {names:?}"))
+        })
+        .collect();
+    assert!(found.is_empty(), "findings on identification recordings of the healthy rig: {found:?}");
+}
+
 #[test]
 fn clean_default_rig_gives_no_finding() {
     for (seed, d) in diagnose_each_seed_on(&RigConfig::default(), &SEEDS, None) {

@@ -169,16 +169,21 @@ pub fn record(cfg: &RigConfig, effects: &Effects, seed: u64) -> Case {
     record_with(cfg, effects, seed, &Pipeline::proofs(cfg))
 }
 
-/// The model identified on the rig with `effects` on: the rich excitation of `seed` under a
-/// position hold at mid-stroke for [`IDENT_S`], identified with `ident`.
+/// The model identified on the rig with `effects` on: [`ident_recording`] of `seed`, identified
+/// with `ident`.
 pub fn identify_rig(cfg: &RigConfig, effects: &Effects, seed: u64, ident: &IdentConfig) -> ModelFile {
+    identify(&ident_recording(cfg, effects, seed), ident).expect("identification").model_file("virtual rig")
+}
+
+/// The identification recording: the rich excitation of `seed` under a position hold at
+/// mid-stroke for [`IDENT_S`], on the rig with `effects` on.
+pub fn ident_recording(cfg: &RigConfig, effects: &Effects, seed: u64) -> Recording {
     let n = (IDENT_S / cfg.ts).round() as usize;
     let mut rig = Rig::new(cfg, effects, seed).expect("rig");
     let hold = PositionHold { u_max: cfg.u_max, y_ref: 0.5 * cfg.stroke_m, ..PositionHold::default() };
     rig.set_position(hold.y_ref).unwrap();
     let excitation = Excitation::rich(seed).samples(n, cfg.ts).unwrap();
-    let ident_rec = record_closed_loop(&mut rig, &excitation, &hold);
-    identify(&ident_rec, ident).expect("identification").model_file("virtual rig")
+    record_closed_loop(&mut rig, &excitation, &hold)
 }
 
 /// [`record`] with other identification settings, another step-test controller or a warm-up.
