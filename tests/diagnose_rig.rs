@@ -1,6 +1,7 @@
 //! Proof on the physics rig, as a user meets it (see `diagnose_support::rig`): the model was
 //! identified on the healthy rig, the rig then changed, and a closed-loop step test of both signs
-//! is diagnosed. Diagnosis sees only the model file and the step-test recording.
+//! is diagnosed (a sine-tracking test or an identification recording in the tests that say so).
+//! Diagnosis sees only the model file and the recording.
 //!
 //! What is asserted, over seeds 1–3 (1–5 for the clean rig and for the two effects that a seed in
 //! three leaves silent): a clean rig gives no finding; with a concealed effect every finding,
@@ -130,8 +131,6 @@ fn clean_rig_gives_no_finding() {
     }
 }
 
-/// The default rig (carriage friction, 350 N·s/m), where the dead-time and end-stop proofs are
-/// re-established (see `pipe::rig_config`): a healthy default rig must give no finding.
 /// The recording a model was identified from, and another one like it from another excitation
 /// seed, hold nothing the model lacks: the rig did not change. Both pipelines' models, seeds 1–3.
 #[test]
@@ -157,6 +156,8 @@ fn identification_recordings_of_the_healthy_rig_give_no_finding() {
     assert!(found.is_empty(), "findings on identification recordings of the healthy rig: {found:?}");
 }
 
+/// The default rig (carriage friction, 350 N·s/m), where the dead-time and end-stop proofs are
+/// re-established (see `pipe::rig_config`): a healthy default rig must give no finding.
 #[test]
 fn clean_default_rig_gives_no_finding() {
     for (seed, d) in diagnose_each_seed_on(&RigConfig::default(), &SEEDS, None) {
@@ -497,19 +498,13 @@ fn rich_model_friction_charge_grows_with_the_force() {
     }
 }
 
-/// Not the backlash proof (docs/diagnosis-on-the-rig.md, "Not yet on the rig"): what the diagnosis
-/// does see of a play on the rig. To a flow-controlled cylinder a play and a friction charge are
-/// one dead band (tests/diagnose_augmented.rs), the healthy rig has one of its own (its seals),
-/// and dead bands in series add. So on a sine-tracking test (slow reversals; the richer pipeline,
-/// `Pipeline::rich`, with the sine as its reference), with the friction candidate the only one, a
-/// 3 mm play in the sensor's coupling must widen the measured band, as the play it equals
-/// (`equivalent_play_m`), by about 3 mm: between 0.7 and 1.8 × the play on each of seeds 1–3
-/// (1.0–1.5 × today, from 5.8–6.7 mm on the healthy rig).
-/// On a sine-tracking test the motion is one frequency, where a dead time, a softer air spring and
-/// a heavier load only shift the phase, as the plain model's own small lag errors do. Before the
+/// On a sine-tracking test the motion is one frequency, where a dead time and a softer air spring
+/// change only the gain and phase there, as the plain model's own small errors do. Before the
 /// one-frequency rule (`diagnose::plausible`) the healthy rig's 1 Hz sine named a 23–36 ms dead
 /// time on each of seeds 1–4, and the richer model's 0.3 Hz sine with +20 N of friction one of
-/// 121–142 ms on each of seeds 1–3. None of the three may be named, and each says why.
+/// 121–142 ms on each of seeds 1–3. Neither may be named, and each says why; nor may a load change
+/// (still judged: a change shows at a time). Friction may be: the healthy rig's seals have 20 N,
+/// which the plain model lacks and a sine's slow reversals show.
 #[test]
 fn a_sine_test_names_no_dynamics_it_cannot_tell_apart() {
     let cfg = pipe::rig_config();
@@ -525,7 +520,8 @@ fn a_sine_test_names_no_dynamics_it_cannot_tell_apart() {
                 d.summary.contains(&format!("one sinusoid of {hz}")),
                 "{hz}, seed {seed}: the summary does not say so"
             );
-            for effect in ["dead_time", "air_compressibility", "load_change"] {
+            assert!(!names.contains(&"load_change"), "{hz}, seed {seed}: a load change named ({names:?})");
+            for effect in ["dead_time", "air_compressibility"] {
                 assert!(
                     !names.contains(&effect),
                     "{hz}, seed {seed}: {effect} named on a one-frequency test ({names:?})"
@@ -538,6 +534,14 @@ fn a_sine_test_names_no_dynamics_it_cannot_tell_apart() {
     }
 }
 
+/// Not the backlash proof (docs/diagnosis-on-the-rig.md, "Not yet on the rig"): what the diagnosis
+/// does see of a play on the rig. To a flow-controlled cylinder a play and a friction charge are
+/// one dead band (tests/diagnose_augmented.rs), the healthy rig has one of its own (its seals),
+/// and dead bands in series add. So on a sine-tracking test (slow reversals; the richer pipeline,
+/// `Pipeline::rich`, with the sine as its reference), with the friction candidate the only one, a
+/// 3 mm play in the sensor's coupling must widen the measured band, as the play it equals
+/// (`equivalent_play_m`), by about 3 mm: between 0.7 and 1.8 × the play on each of seeds 1–3
+/// (1.0–1.5 × today, from 5.8–6.7 mm on the healthy rig).
 #[test]
 fn a_sensor_play_on_the_rig_widens_the_dead_band_by_about_the_play() {
     let cfg = pipe::rig_config();

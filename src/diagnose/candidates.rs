@@ -25,7 +25,7 @@ pub struct Context {
     /// ARX has none (a first-order velocity lag).
     pub spring: Option<(f64, f64)>,
     /// The measured position's dominant sinusoid: how much of the motion is one frequency.
-    pub motion: Sinusoid,
+    pub position_sinusoid: Sinusoid,
 }
 
 impl Context {
@@ -186,7 +186,7 @@ mod tests {
             noise: 5e-5,
             v_rest: 0.005,
             spring: None,
-            motion: Sinusoid::NONE,
+            position_sinusoid: Sinusoid::NONE,
         }
     }
 

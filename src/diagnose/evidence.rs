@@ -405,7 +405,7 @@ pub fn overall_summary(
     fin: &[HeldOutFit],
     loc: &Localisation,
     null: &GainRefit,
-    motion: &super::signals::Sinusoid,
+    one_frequency: Option<super::signals::Sinusoid>,
 ) -> String {
     let h = given.get(1).map_or(0.0, |f| f.horizon_s);
     let mut s = String::new();
@@ -439,12 +439,13 @@ pub fn overall_summary(
             );
         }
     }
-    if motion.share >= super::plausible::ONE_FREQUENCY_SHARE {
+    if let Some(m) = one_frequency {
         s += &format!(
-            "Note: the position is {:.0} % one sinusoid of {:.2} Hz, so a dead time, a softer air spring and a heavier load \
-             were not judged (at one frequency each only shifts the phase); a step test judges them.\n",
-            100.0 * motion.share,
-            motion.hz
+            "Note: the position is {:.0} % one sinusoid of {:.2} Hz, so a dead time and a softer air spring were not \
+             named: at one frequency each changes only the gain and phase there, as a small error of the model does. \
+             A step test tells them apart.\n",
+            100.0 * m.share,
+            m.hz
         );
     }
     if let Some(t) = loc.text.first() {

@@ -9,8 +9,9 @@
 //!    by PSO on the fit segment (alternate blocks of the recording), together with the ARX gain;
 //!    the null hypothesis is the model with only its gain re-fitted.
 //! 3. **Judge** on the validation blocks: ΔBIC with the effective number of independent residuals,
-//!    and a minimum relative RMS improvement. Greedy forward selection: accept the best passing
-//!    candidate, re-fit the others on top of it, repeat.
+//!    and a minimum relative RMS improvement; the fitted effect must also be the physics it names
+//!    ([`plausible`]). Greedy forward selection: accept the best passing candidate, re-fit the
+//!    others on top of it, repeat.
 //! 4. **Explain** ([`evidence`], [`report`]): parameters in SI units, evidence in words and numbers,
 //!    `diagnosis.json`, the augmented model file, `report.html`, and a plain-language summary.
 
@@ -133,7 +134,7 @@ pub fn diagnose(
         noise,
         v_rest: locate::rest_velocity(noise, ts),
         spring: crate::model::mode::ModeShift::new(&given.base.arx, ts).and_then(|m| m.spring()),
-        motion: signals::dominant_sinusoid(y, ts),
+        position_sinusoid: signals::dominant_sinusoid(y, ts),
     };
 
     // Split: alternate blocks, every third one held out.
@@ -291,8 +292,13 @@ pub fn diagnose(
     ));
     augmented.fit = None;
 
+    // Said when the one-frequency rule turned a candidate away, not when it was not a candidate.
+    let one_frequency = Some(problem.ctx.position_sinusoid).filter(|s| {
+        plausible::is_one_frequency(s)
+            && rejected.iter().any(|r| ["dead_time", "air_compressibility"].contains(&r.effect.as_str()))
+    });
     let summary =
-        evidence::overall_summary(&findings, &fit_given, &fit_final, &localisation, &gain_refit, &problem.ctx.motion);
+        evidence::overall_summary(&findings, &fit_given, &fit_final, &localisation, &gain_refit, one_frequency);
     let series = report::Series::new(
         &problem,
         &given_stage,

@@ -1,7 +1,7 @@
 //! Physical plausibility beyond the fit: checks that a fitted effect is the physics it names, not
 //! just a shape that happens to lower the residual (an end stop nothing rests against, an "air
 //! spring" stiffer than the model's own or softer in only part of the recording, a load "change"
-//! the recording before it agrees with, a delay, spring or mass read off a recording of one
+//! the recording before it agrees with, a delay or spring read off a recording of one
 //! frequency). A candidate that fails one is rejected with the reason.
 
 use super::select::{Problem, Stage};
@@ -15,14 +15,12 @@ pub fn implausible(p: &Problem, joint: &Stage, e: &Effect) -> Option<String> {
         Effect::EndStop { y_min_m, y_max_m } => stop_not_touched(p, y_min_m, y_max_m),
         Effect::AirCompressibility { wn_rad_s, .. } => {
             let own = p.ctx.spring.map(|s| s.0).or_else(|| own_mode_rad_s(&p.base, p.ts));
-            lag_at_one_frequency(&p.ctx.motion)
+            one_frequency_only(&p.ctx.position_sinusoid)
                 .or_else(|| spring_not_softer(own, wn_rad_s))
                 .or_else(|| softer_not_throughout(p, joint))
         }
-        Effect::LoadChange { at_s, mass_factor } => {
-            lag_at_one_frequency(&p.ctx.motion).or_else(|| not_a_change(p, joint, at_s, mass_factor))
-        }
-        Effect::DeadTime { .. } => lag_at_one_frequency(&p.ctx.motion),
+        Effect::LoadChange { at_s, mass_factor } => not_a_change(p, joint, at_s, mass_factor),
+        Effect::DeadTime { .. } => one_frequency_only(&p.ctx.position_sinusoid),
         _ => None,
     }
 }
@@ -34,19 +32,25 @@ pub fn implausible(p: &Problem, joint: &Stage, e: &Effect) -> Option<String> {
 /// 0.38–0.47.
 pub const ONE_FREQUENCY_SHARE: f64 = 0.94;
 
-/// A dead time, a softer air spring and a heavier load change the plant's dynamics, and are told
-/// apart (and from what the model gets slightly wrong anyway) only across frequencies: the phase
-/// of a delay grows with frequency, a lag's levels off, a resonance moves. When the motion is one
-/// sinusoid, each of them only shifts the phase at that frequency, so a fitted one is no evidence.
-/// The nonlinear effects (friction, saturation, play, stops) and the drifts stay judged.
-fn lag_at_one_frequency(motion: &super::signals::Sinusoid) -> Option<String> {
-    (motion.share >= ONE_FREQUENCY_SHARE).then(|| {
+/// Whether a recording whose position is `s` shows one frequency only (a sine-tracking test).
+pub fn is_one_frequency(s: &super::signals::Sinusoid) -> bool {
+    s.share >= ONE_FREQUENCY_SHARE
+}
+
+/// A dead time and a softer air spring are constant changes of the plant's dynamics, told apart
+/// (and from what the model gets slightly wrong anyway) only across frequencies: the phase of a
+/// delay grows with frequency, a lag's levels off, a resonance moves. When the motion is one
+/// sinusoid, each changes only the gain and phase at that frequency, so a fitted one is no
+/// evidence. A load change stays judged (it shows at a time), and so do the nonlinear effects
+/// (friction, saturation, play, stops) and the drifts.
+fn one_frequency_only(position: &super::signals::Sinusoid) -> Option<String> {
+    is_one_frequency(position).then(|| {
         format!(
-            "the motion is {:.0} % one sinusoid of {:.2} Hz: at one frequency a dead time, a softer air spring and a \
-             heavier load only shift the phase, as any lag the model gets slightly wrong does, so none of them can be \
-             told from the others (a step test can)",
-            100.0 * motion.share,
-            motion.hz
+            "the position is {:.0} % one sinusoid of {:.2} Hz: at one frequency a dead time and a softer air spring \
+             change only the gain and phase there, as any small error of the model does, so neither can be told \
+             from it (a step test can)",
+            100.0 * position.share,
+            position.hz
         )
     })
 }
@@ -201,12 +205,14 @@ mod tests {
         use crate::diagnose::signals::{dominant_sinusoid, Sinusoid};
         let ts = 0.01;
         let sine: Vec<f64> = (0..3000).map(|k| (std::f64::consts::TAU * 0.5 * k as f64 * ts).cos()).collect();
-        let why = lag_at_one_frequency(&dominant_sinusoid(&sine, ts)).expect("a sine is one frequency");
+        let why = one_frequency_only(&dominant_sinusoid(&sine, ts)).expect("a sine is one frequency");
         assert!(why.contains("100 % one sinusoid of 0.50 Hz"), "{why}");
         // A square wave is 8/π² = 81 % fundamental, the rest its harmonics: its steps show a delay.
         let square: Vec<f64> = (0..3000).map(|k| if k % 200 < 100 { 1.0 } else { -1.0 }).collect();
-        assert_eq!(lag_at_one_frequency(&dominant_sinusoid(&square, ts)), None);
-        assert_eq!(lag_at_one_frequency(&Sinusoid::NONE), None);
+        assert_eq!(one_frequency_only(&dominant_sinusoid(&square, ts)), None);
+        assert_eq!(one_frequency_only(&Sinusoid::NONE), None);
+        let at = |share| one_frequency_only(&Sinusoid { share, hz: 1.0 }).is_some();
+        assert!(at(ONE_FREQUENCY_SHARE) && !at(ONE_FREQUENCY_SHARE - 1e-4));
     }
 
     /// The model's own mode: ωn of a resonant pair, √(p₁p₂) of two real poles, none for one pole;
@@ -271,7 +277,7 @@ mod tests {
                 noise: 2e-6,
                 v_rest: 0.003,
                 spring: Some((wn, zeta)),
-                motion: crate::diagnose::signals::Sinusoid::NONE,
+                position_sinusoid: crate::diagnose::signals::Sinusoid::NONE,
             };
             let p = Problem {
                 u,

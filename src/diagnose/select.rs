@@ -547,7 +547,7 @@ mod tests {
             noise: 1e-5,
             v_rest: 0.003,
             spring: None,
-            motion: crate::diagnose::signals::Sinusoid::NONE,
+            position_sinusoid: crate::diagnose::signals::Sinusoid::NONE,
         };
         let p = Problem {
             u: &u,

@@ -130,6 +130,7 @@ pub fn trend(t: &[f64], e: &[f64], idx: &[usize]) -> (f64, f64, f64) {
 pub struct Sinusoid {
     /// Share of the variance it explains (0…1).
     pub share: f64,
+    /// Its frequency (NaN for [`Sinusoid::NONE`]).
     pub hz: f64,
 }
 
@@ -140,12 +141,28 @@ impl Sinusoid {
 
 /// The dominant sinusoid of `x` (sampled at `ts`): least squares of one sine and cosine pair on a
 /// frequency grid of a quarter of the record's resolution, from two whole periods in the record
-/// to a tenth of the sampling rate. Tells a recording that shows one frequency only (a sine test)
-/// from one with many (steps): at one frequency every lag reads as a delay.
+/// to a tenth of the sampling rate (of the block-averaged signal, for long ones). Tells a
+/// recording that shows one frequency only (a sine test) from one with many (steps): at one
+/// frequency every lag reads as a delay.
 pub fn dominant_sinusoid(x: &[f64], ts: f64) -> Sinusoid {
-    let n = x.len();
+    // Long recordings are block-averaged to at most this many samples first (the grid's cost grows
+    // with the square of the length): 80 s at 10 ms as they are, 10 minutes at 1 ms in 75-sample
+    // blocks, which still resolve up to 1.3 Hz.
+    const MAX_SAMPLES: usize = 8000;
     let none = Sinusoid::NONE;
-    if n < 8 || !(ts > 0.0) {
+    if !(ts.is_finite() && ts > 0.0) {
+        return none;
+    }
+    let m = x.len().div_ceil(MAX_SAMPLES).max(1);
+    let blocks: Vec<f64>;
+    let (x, ts) = if m > 1 {
+        blocks = x.chunks_exact(m).map(|c| c.iter().sum::<f64>() / m as f64).collect();
+        (&blocks[..], ts * m as f64)
+    } else {
+        (x, ts)
+    };
+    let n = x.len();
+    if n < 8 {
         return none;
     }
     let mean = x.iter().sum::<f64>() / n as f64;
@@ -176,6 +193,9 @@ pub fn dominant_sinusoid(x: &[f64], ts: f64) -> Sinusoid {
     };
     let span = n as f64 * ts;
     let (lo, hi, step) = (2.0 / span, 0.1 / ts, 0.25 / span);
+    if !(lo < hi) {
+        return none;
+    }
     let best_of = |fs: &mut dyn Iterator<Item = f64>| {
         fs.map(|f| Sinusoid { share: share_at(f), hz: f }).fold(none, |b, s| if s.share > b.share { s } else { b })
     };
@@ -261,6 +281,13 @@ mod tests {
         let w: Vec<f64> = (0..n).map(|_| nd.sample(&mut rng)).collect();
         assert!(dominant_sinusoid(&w, ts).share < 0.01);
         assert_eq!(dominant_sinusoid(&[1.0; 100], ts).share, 0.0);
+        for none in [dominant_sinusoid(&sine, f64::INFINITY), dominant_sinusoid(&sine[..10], ts)] {
+            assert!(none.share == 0.0 && none.hz.is_nan(), "{none:?}");
+        }
+        // Ten minutes at 1 ms, block-averaged first: the sine is still all of it.
+        let long: Vec<f64> = (0..600_000).map(|k| (std::f64::consts::TAU * 0.5 * k as f64 * 1e-3).sin()).collect();
+        let d = dominant_sinusoid(&long, 1e-3);
+        assert!(d.share > 0.99 && (d.hz - 0.5).abs() < 0.002, "{d:?}");
     }
 
     #[test]
