@@ -59,6 +59,9 @@ struct Args {
     /// reversals, which a play needs and a step test lacks; not what the proofs use).
     #[arg(long, value_delimiter = ',', conflicts_with = "steps_mm")]
     sine: Vec<f64>,
+    /// With `--sine`: a square wave of that amplitude and frequency instead.
+    #[arg(long, requires = "sine")]
+    square: bool,
     /// Only these candidates (§7 names, comma-separated); all when empty.
     #[arg(long, value_delimiter = ',')]
     candidates: Vec<String>,
@@ -144,7 +147,8 @@ fn main() {
         [] => {}
         // Up to a tenth of the sampling rate: a sine the sampled reference still draws.
         [amp, hz] if amp > 0.0 && amp <= 200.0 && hz > 0.0 && hz <= 0.1 / cfg.ts => {
-            pipeline.sine = Some((1e-3 * amp, hz))
+            pipeline.sine = Some((1e-3 * amp, hz));
+            pipeline.square = a.square;
         }
         _ => {
             eprintln!(
@@ -170,7 +174,9 @@ fn main() {
     }
     let test = match pipeline.sine {
         None => "step test".to_string(),
-        Some((amp, hz)) => format!("sine ±{:.0} mm at {hz} Hz", 1e3 * amp),
+        Some((amp, hz)) => {
+            format!("{} ±{:.0} mm at {hz} Hz", if pipeline.square { "square wave" } else { "sine" }, 1e3 * amp)
+        }
     };
     println!(
         "rig {:?}, ARX na = {} nb = {}, {test} PP ζ = 1 ωn = {} rad/s after {} s of warm-up, horizon {} s",

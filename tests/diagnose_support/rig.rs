@@ -102,6 +102,8 @@ pub struct Pipeline {
     /// what a play needs, slow reversals, which a step test lacks (`diagnose_explore --sine`, and
     /// the test of what the diagnosis sees of a sensor play).
     pub sine: Option<(f64, f64)>,
+    /// The periodic reference is a square wave (same amplitude and frequency) instead of a sine.
+    pub square: bool,
 }
 
 impl Pipeline {
@@ -113,6 +115,7 @@ impl Pipeline {
             warmup_s: 0.0,
             step_range_m: STEP_RANGE_M,
             sine: None,
+            square: false,
         }
     }
 
@@ -133,14 +136,22 @@ impl Pipeline {
         }
     }
 
-    /// The reference of the recorded test and its warm-up: the steps, or the sine.
+    /// The reference of the recorded test and its warm-up: the steps, or the sine (square wave).
     pub fn reference(&self, seed: u64, ts: f64) -> Vec<f64> {
         let duration = STEPS_S + self.warmup_s;
         match self.sine {
             None => steps_sized(seed, ts, duration, 2.0, self.step_range_m),
             Some((amp, hz)) => {
                 let n = (duration / ts).round() as usize;
-                (0..n).map(|k| 0.25 + amp * (std::f64::consts::TAU * hz * k as f64 * ts).sin()).collect()
+                let wave = |phase: f64| {
+                    let s = (std::f64::consts::TAU * phase).sin();
+                    if self.square {
+                        s.signum()
+                    } else {
+                        s
+                    }
+                };
+                (0..n).map(|k| 0.25 + amp * wave(hz * k as f64 * ts)).collect()
             }
         }
     }
