@@ -534,6 +534,21 @@ fn a_sine_test_names_no_dynamics_it_cannot_tell_apart() {
     }
 }
 
+/// A square-wave test holds the piston at two levels: no stop. Before the end-stop rule asked for
+/// a hard push held 0.2 s at rest (`diagnose::plausible`), the ±40 mm, 0.2 Hz square wave named a
+/// stop at its two levels on seed 1 (0.211 / 0.292 m), where the loop holds the piston by stiction
+/// while its command ramps; of 24 such runs (0.1–0.25 Hz, seeds 1–6) that was the only one.
+#[test]
+fn a_square_wave_test_names_no_end_stop_at_its_levels() {
+    let cfg = pipe::rig_config();
+    let pipeline = pipe::Pipeline { sine: Some((0.04, 0.2)), square: true, ..pipe::Pipeline::proofs(&cfg) };
+    for (seed, d) in diagnose_each_seed_with(&cfg, &pipeline, &SEEDS, None) {
+        let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
+        eprintln!("square wave, seed {seed}: findings {names:?}");
+        assert!(!names.contains(&"end_stop"), "seed {seed}: an end stop named at the square wave's levels");
+    }
+}
+
 /// Not the backlash proof (docs/diagnosis-on-the-rig.md, "Not yet on the rig"): what the diagnosis
 /// does see of a play on the rig. To a flow-controlled cylinder a play and a friction charge are
 /// one dead band (tests/diagnose_augmented.rs), the healthy rig has one of its own (its seals),

@@ -102,18 +102,51 @@ fn moving_samples(p: &Problem) -> Vec<bool> {
 /// The share of the recording's moving samples a load change needs before it.
 const MIN_MOTION_BEFORE_CHANGE: f64 = 0.1;
 
-/// An end stop must have the piston resting against it while the command pushes into it
-/// (otherwise it only clips predictions at the data's extremes).
+/// A push into a stop counts from this share of the recording's largest dead-zone output...
+const STOP_PUSH_SHARE: f64 = 0.25;
+/// ...and only where it lasts at least this long (s) with the piston at rest against the stop.
+/// A loop that holds a level by stiction ramps its command past the share too, but the piston
+/// breaks away within tens of milliseconds (the one false stop of 24 square-wave runs on the
+/// virtual rig); against a stop the reference lies beyond, the push lasts as long as the
+/// reference stays there (in the end-stop proofs 4–24 % of the recording in such holds).
+const STOP_HOLD_S: f64 = 0.2;
+
+/// An end stop must have the piston resting against it while the command pushes into it, hard
+/// and for a while (otherwise it only clips predictions at the data's extremes, or marks a level
+/// the loop held). Against it: at or beyond the fitted stop, or the recording's extreme when the
+/// fit lies beyond that (a stop that clips the model's predictions sits a little past where the
+/// piston rests, and an elastic one is pressed into).
 fn stop_not_touched(p: &Problem, y_min_m: f64, y_max_m: f64) -> Option<String> {
     // Within a few noise levels, or 1 % of the travel for an elastic stop the piston presses into.
     let tol = (3.0 * p.ctx.noise + 2e-4).max(0.01 * p.ctx.y_range());
     let dz = &p.base.deadzone;
-    let share = |pred: &dyn Fn(usize) -> bool| (0..p.y.len()).filter(|&t| pred(t)).count() as f64 / p.y.len() as f64;
-    let at_hi = share(&|t| (p.y[t] - y_max_m).abs() <= tol && p.u[t] > dz.b_r);
-    let at_lo = share(&|t| (p.y[t] - y_min_m).abs() <= tol && p.u[t] < dz.b_l);
+    let push = STOP_PUSH_SHARE * p.u.iter().fold(0.0f64, |m, &v| m.max(dz.apply(v).abs()));
+    let (hi, lo) = (y_max_m.min(p.ctx.y_max), y_min_m.max(p.ctx.y_min));
+    let moving = moving_samples(p);
+    let min_run = (STOP_HOLD_S / p.ts).round().max(1.0) as usize;
+    let held = |pred: &dyn Fn(usize) -> bool| {
+        let (mut total, mut run) = (0usize, 0usize);
+        for t in 0..p.y.len() {
+            if !moving[t] && pred(t) {
+                run += 1;
+            } else {
+                if run >= min_run {
+                    total += run;
+                }
+                run = 0;
+            }
+        }
+        if run >= min_run {
+            total += run;
+        }
+        total as f64 / p.y.len() as f64
+    };
+    let at_hi = held(&|t| p.y[t] >= hi - tol && dz.apply(p.u[t]) >= push.max(1e-12));
+    let at_lo = held(&|t| p.y[t] <= lo + tol && -dz.apply(p.u[t]) >= push.max(1e-12));
     (at_hi.max(at_lo) < 0.01).then(|| {
         format!(
-            "the piston rests against neither fitted stop while pushing into it ({:.1} % / {:.1} % of the samples)",
+            "the piston rests against neither fitted stop while pushing into it, with at least a quarter of \
+             the largest valve opening for 0.2 s or more ({:.1} % / {:.1} % of the samples)",
             100.0 * at_lo,
             100.0 * at_hi
         )
