@@ -546,6 +546,8 @@ fn a_square_wave_test_names_no_end_stop_at_its_levels() {
         let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
         eprintln!("square wave, seed {seed}: findings {names:?}");
         assert!(!names.contains(&"end_stop"), "seed {seed}: an end stop named at the square wave's levels");
+        let r = d.rejected.iter().find(|r| r.effect == "end_stop").expect("every candidate is scored");
+        assert!(r.reason.contains("s or more"), "seed {seed}: end stop rejected for {}", r.reason);
     }
 }
 

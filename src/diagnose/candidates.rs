@@ -37,6 +37,12 @@ impl Context {
     pub fn y_range(&self) -> f64 {
         (self.y_max - self.y_min).max(1e-6)
     }
+
+    /// How far beyond the recorded range an end stop may be fitted; there it stops nothing (the
+    /// candidate's "no stop").
+    pub fn stop_margin(&self) -> f64 {
+        0.05 * self.y_range()
+    }
 }
 
 /// One fitted parameter: name, unit, bounds.
@@ -74,7 +80,7 @@ pub fn library(ctx: &Context) -> Vec<Candidate> {
     let r = ctx.y_range();
     let umax = ctx.u_absmax.max(0.1);
     let wn_hi = (2.0 * std::f64::consts::PI * 25.0).min(0.8 * std::f64::consts::PI / ctx.ts);
-    let stop_margin = 0.05 * r;
+    let stop_margin = ctx.stop_margin();
     let stop_in = 2.0 * ctx.noise + 1e-4;
     vec![
         Candidate {

@@ -108,50 +108,67 @@ const STOP_PUSH_SHARE: f64 = 0.25;
 /// A loop that holds a level by stiction ramps its command past the share too, but the piston
 /// breaks away within tens of milliseconds (the one false stop of 24 square-wave runs on the
 /// virtual rig); against a stop the reference lies beyond, the push lasts as long as the
-/// reference stays there (in the end-stop proofs 4–24 % of the recording in such holds).
+/// reference stays there (4–24 % of the samples in such holds in the default rig's end-stop proof).
 const STOP_HOLD_S: f64 = 0.2;
 
 /// An end stop must have the piston resting against it while the command pushes into it, hard
 /// and for a while (otherwise it only clips predictions at the data's extremes, or marks a level
 /// the loop held). Against it: at or beyond the fitted stop, or the recording's extreme when the
 /// fit lies beyond that (a stop that clips the model's predictions sits a little past where the
-/// piston rests, and an elastic one is pressed into).
+/// piston rests, and an elastic one is pressed into). A side the fit left at its "no stop" bound
+/// is not judged. Each side's push is measured against the largest in its own direction.
 fn stop_not_touched(p: &Problem, y_min_m: f64, y_max_m: f64) -> Option<String> {
     // Within a few noise levels, or 1 % of the travel for an elastic stop the piston presses into.
     let tol = (3.0 * p.ctx.noise + 2e-4).max(0.01 * p.ctx.y_range());
     let dz = &p.base.deadzone;
-    let push = STOP_PUSH_SHARE * p.u.iter().fold(0.0f64, |m, &v| m.max(dz.apply(v).abs()));
-    let (hi, lo) = (y_max_m.min(p.ctx.y_max), y_min_m.max(p.ctx.y_min));
+    let largest = |sign: f64| p.u.iter().fold(0.0f64, |m, &v| m.max(sign * dz.apply(v)));
+    let (push_up, push_down) = (STOP_PUSH_SHARE * largest(1.0), STOP_PUSH_SHARE * largest(-1.0));
+    let unset = 0.95 * p.ctx.stop_margin();
     let moving = moving_samples(p);
     let min_run = (STOP_HOLD_S / p.ts).round().max(1.0) as usize;
+    // Share of the samples in runs of at least `min_run` at rest where `pred` holds.
     let held = |pred: &dyn Fn(usize) -> bool| {
         let (mut total, mut run) = (0usize, 0usize);
-        for t in 0..p.y.len() {
-            if !moving[t] && pred(t) {
+        for t in 0..=p.y.len() {
+            if t < p.y.len() && !moving[t] && pred(t) {
                 run += 1;
-            } else {
-                if run >= min_run {
-                    total += run;
-                }
-                run = 0;
+                continue;
             }
+            if run >= min_run {
+                total += run;
+            }
+            run = 0;
         }
-        if run >= min_run {
-            total += run;
-        }
-        total as f64 / p.y.len() as f64
+        total as f64 / p.y.len().max(1) as f64
     };
-    let at_hi = held(&|t| p.y[t] >= hi - tol && dz.apply(p.u[t]) >= push.max(1e-12));
-    let at_lo = held(&|t| p.y[t] <= lo + tol && -dz.apply(p.u[t]) >= push.max(1e-12));
-    (at_hi.max(at_lo) < 0.01).then(|| {
+    let at_hi = if y_max_m >= p.ctx.y_max + unset || push_up <= 0.0 {
+        0.0
+    } else {
+        let hi = y_max_m.min(p.ctx.y_max);
+        held(&|t| p.y[t] >= hi - tol && dz.apply(p.u[t]) >= push_up)
+    };
+    let at_lo = if y_min_m <= p.ctx.y_min - unset || push_down <= 0.0 {
+        0.0
+    } else {
+        let lo = y_min_m.max(p.ctx.y_min);
+        held(&|t| p.y[t] <= lo + tol && -dz.apply(p.u[t]) >= push_down)
+    };
+    (at_hi.max(at_lo) < MIN_STOP_SHARE).then(|| {
         format!(
-            "the piston rests against neither fitted stop while pushing into it, with at least a quarter of \
-             the largest valve opening for 0.2 s or more ({:.1} % / {:.1} % of the samples)",
+            "the piston rests against neither fitted stop (or the recording's extreme) while pushing into it with at \
+             least {:.0} % of the largest valve opening that way for {:.1} s or more ({:.1} % / {:.1} % of the \
+             samples; {:.0} % needed)",
+            100.0 * STOP_PUSH_SHARE,
+            STOP_HOLD_S,
             100.0 * at_lo,
-            100.0 * at_hi
+            100.0 * at_hi,
+            100.0 * MIN_STOP_SHARE
         )
     })
 }
+
+/// The share of the samples an end stop must hold the piston against it for.
+const MIN_STOP_SHARE: f64 = 0.01;
 
 /// Extra dead volume softens the air spring, so its resonance lies below the one the model already
 /// has (`own`, rad/s); a fitted one at or above it is no softer spring (in series it only adds a
