@@ -500,7 +500,7 @@ fn rich_model_friction_charge_grows_with_the_force() {
 
 /// On a sine-tracking test the motion is one frequency, where a dead time and a softer air spring
 /// change only the gain and phase there, as the plain model's own small errors do. Before the
-/// one-frequency rule (`diagnose::plausible`) the healthy rig's 1 Hz sine named a 23–36 ms dead
+/// one-frequency rule (`diagnose::plausible`) the healthy rig's 1 Hz sine named a 33–36 ms dead
 /// time on each of seeds 1–4, and the richer model's 0.3 Hz sine with +20 N of friction one of
 /// 121–142 ms on each of seeds 1–3. Neither may be named, and each says why; nor may a load change
 /// (still judged: a change shows at a time). Friction may be: the healthy rig's seals have 20 N,
