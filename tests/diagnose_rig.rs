@@ -146,9 +146,8 @@ fn identification_recordings_of_the_healthy_rig_give_no_finding() {
         .filter_map(|&(rich, seed, rec_seed)| {
             let pipeline = if rich { pipe::Pipeline::rich(&cfg) } else { pipe::Pipeline::proofs(&cfg) };
             let model = pipe::identify_rig(&cfg, &none, seed, &pipeline.ident);
-            let rec = pipe::ident_recording(&cfg, &none, rec_seed);
-            let opts = epa::diagnose::Options { seed, ..Default::default() };
-            let d = epa::diagnose::diagnose(&model, &rec, &opts, &|_| {}).expect("diagnosis").diagnosis;
+            let case = pipe::Case { model, steps: pipe::ident_recording(&cfg, &none, rec_seed) };
+            let d = pipe::run(&case, seed).diagnosis;
             let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
             (!names.is_empty()).then(|| format!("rich {rich}, model seed {seed}, recording seed {rec_seed}: {names:?}"))
         })

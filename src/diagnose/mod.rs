@@ -295,7 +295,7 @@ pub fn diagnose(
     // Said when the one-frequency rule turned a candidate away, not when it was not a candidate.
     let one_frequency = Some(problem.ctx.position_sinusoid).filter(|s| {
         plausible::is_one_frequency(s)
-            && rejected.iter().any(|r| ["dead_time", "air_compressibility"].contains(&r.effect.as_str()))
+            && rejected.iter().any(|r| plausible::NOT_JUDGED_AT_ONE_FREQUENCY.contains(&r.effect.as_str()))
     });
     let summary =
         evidence::overall_summary(&findings, &fit_given, &fit_final, &localisation, &gain_refit, one_frequency);

@@ -32,6 +32,9 @@ pub fn implausible(p: &Problem, joint: &Stage, e: &Effect) -> Option<String> {
 /// 0.38–0.47.
 pub const ONE_FREQUENCY_SHARE: f64 = 0.94;
 
+/// The candidates [`one_frequency_only`] turns away.
+pub const NOT_JUDGED_AT_ONE_FREQUENCY: [&str; 2] = ["dead_time", "air_compressibility"];
+
 /// Whether a recording whose position is `s` shows one frequency only (a sine-tracking test).
 pub fn is_one_frequency(s: &super::signals::Sinusoid) -> bool {
     s.share >= ONE_FREQUENCY_SHARE
@@ -121,8 +124,6 @@ fn stop_not_touched(p: &Problem, y_min_m: f64, y_max_m: f64) -> Option<String> {
     // Within a few noise levels, or 1 % of the travel for an elastic stop the piston presses into.
     let tol = (3.0 * p.ctx.noise + 2e-4).max(0.01 * p.ctx.y_range());
     let dz = &p.base.deadzone;
-    let largest = |sign: f64| p.u.iter().fold(0.0f64, |m, &v| m.max(sign * dz.apply(v)));
-    let (push_up, push_down) = (STOP_PUSH_SHARE * largest(1.0), STOP_PUSH_SHARE * largest(-1.0));
     let unset = 0.95 * p.ctx.stop_margin();
     let moving = moving_samples(p);
     let min_run = (STOP_HOLD_S / p.ts).round().max(1.0) as usize;
@@ -141,18 +142,17 @@ fn stop_not_touched(p: &Problem, y_min_m: f64, y_max_m: f64) -> Option<String> {
         }
         total as f64 / p.y.len().max(1) as f64
     };
-    let at_hi = if y_max_m >= p.ctx.y_max + unset || push_up <= 0.0 {
-        0.0
-    } else {
-        let hi = y_max_m.min(p.ctx.y_max);
-        held(&|t| p.y[t] >= hi - tol && dz.apply(p.u[t]) >= push_up)
+    // One side, `sign` = +1 for the upper stop and −1 for the lower: positions and pushes are
+    // measured in the direction of the stop.
+    let against = |sign: f64, fitted: f64, extreme: f64| {
+        let push = STOP_PUSH_SHARE * p.u.iter().fold(0.0f64, |m, &v| m.max(sign * dz.apply(v)));
+        if sign * (fitted - extreme) >= unset || push <= 0.0 {
+            return 0.0;
+        }
+        let level = sign * (sign * fitted).min(sign * extreme);
+        held(&|t| sign * (p.y[t] - level) >= -tol && sign * dz.apply(p.u[t]) >= push)
     };
-    let at_lo = if y_min_m <= p.ctx.y_min - unset || push_down <= 0.0 {
-        0.0
-    } else {
-        let lo = y_min_m.max(p.ctx.y_min);
-        held(&|t| p.y[t] <= lo + tol && -dz.apply(p.u[t]) >= push_down)
-    };
+    let (at_hi, at_lo) = (against(1.0, y_max_m, p.ctx.y_max), against(-1.0, y_min_m, p.ctx.y_min));
     (at_hi.max(at_lo) < MIN_STOP_SHARE).then(|| {
         format!(
             "the piston rests against neither fitted stop (or the recording's extreme) while pushing into it with at \
