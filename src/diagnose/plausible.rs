@@ -130,8 +130,9 @@ fn stop_not_touched(p: &Problem, y_min_m: f64, y_max_m: f64) -> Option<String> {
     // Share of the samples in runs of at least `min_run` at rest where `pred` holds.
     let held = |pred: &dyn Fn(usize) -> bool| {
         let (mut total, mut run) = (0usize, 0usize);
-        for t in 0..=p.y.len() {
-            if t < p.y.len() && !moving[t] && pred(t) {
+        // One step past the end closes the last run.
+        for (t, &m) in moving.iter().chain([&true]).enumerate() {
+            if !m && pred(t) {
                 run += 1;
                 continue;
             }

@@ -168,7 +168,8 @@ pub fn dominant_sinusoid(x: &[f64], ts: f64) -> Sinusoid {
     let mean = x.iter().sum::<f64>() / n as f64;
     let d: Vec<f64> = x.iter().map(|v| v - mean).collect();
     let sst: f64 = d.iter().map(|v| v * v).sum();
-    if !(sst > 0.0) {
+    // A constant or non-finite signal has no sinusoid to speak of.
+    if sst.is_nan() || sst <= 0.0 {
         return none;
     }
     let share_at = |f: f64| {
@@ -193,7 +194,8 @@ pub fn dominant_sinusoid(x: &[f64], ts: f64) -> Sinusoid {
     };
     let span = n as f64 * ts;
     let (lo, hi, step) = (2.0 / span, 0.1 / ts, 0.25 / span);
-    if !(lo < hi) {
+    // Too short a recording for one period, or a non-finite Ts: no grid to search.
+    if lo.is_nan() || hi.is_nan() || lo >= hi {
         return none;
     }
     let best_of = |fs: &mut dyn Iterator<Item = f64>| {
