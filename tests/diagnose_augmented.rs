@@ -89,18 +89,24 @@ fn integer_dead_time_equals_a_longer_nk() {
     }
 }
 
+/// A held command delayed by 2.25 samples holds the older command for the first quarter of each
+/// sample: the flow mixes the two commands' dead-zone outputs (the dead zone acts on what the valve
+/// sees at each instant).
 #[test]
-fn fractional_dead_time_interpolates_the_command() {
+fn fractional_dead_time_mixes_the_dead_zone_outputs() {
     let m = plant();
     let a = aug(m.clone(), vec![Effect::DeadTime { delay_s: 2.25 * TS }]);
-    let u = input(400);
-    let shifted: Vec<f64> = (0..u.len())
+    let linear = Hammerstein::new(DeadZone::identity(), m.arx.clone()).unwrap();
+    // A slow sine with sample-to-sample chatter on it, which mixing the commands themselves would
+    // halve before the dead zone.
+    let u: Vec<f64> = input(400).iter().enumerate().map(|(t, v)| v + if t % 2 == 0 { 1.0 } else { -1.0 }).collect();
+    let flow: Vec<f64> = (0..u.len())
         .map(|t| {
-            let at = |i: isize| if i < 0 { 0.0 } else { u[i as usize] };
+            let at = |i: isize| if i < 0 { 0.0 } else { m.deadzone.apply(u[i as usize]) };
             0.75 * at(t as isize - 2) + 0.25 * at(t as isize - 3)
         })
         .collect();
-    assert_all_close(&a.simulate(&u, 0.0), &m.simulate(&shifted, 0.0), 1e-13);
+    assert_all_close(&a.simulate(&u, 0.0), &linear.simulate(&flow, 0.0), 1e-13);
 }
 
 #[test]

@@ -8,11 +8,36 @@ use crate::model::{Arx, Hammerstein};
 /// Samples over which the friction's model velocity is estimated (robust to sensor noise).
 const VELOCITY_WINDOW: usize = 3;
 
+/// The command the valve sees during a sample, after saturation and the dead time: the delayed
+/// command `now` and, for a fractional delay of f samples, the one before it, which still holds for
+/// the first f of the sample.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Command {
+    now: f64,
+    before: f64,
+}
+
 struct Friction {
     kinetic: f64,
     breakaway: f64,
     charge: f64,
     stick: f64,
+}
+
+impl Friction {
+    /// The command less the friction's offsets at model velocity `vel`: the kinetic level in
+    /// motion, the breakaway band at rest.
+    fn offset(&self, c: f64, vel: f64) -> f64 {
+        if vel.abs() > self.stick {
+            c - self.kinetic * vel.signum()
+        } else if c > self.breakaway {
+            c - self.breakaway
+        } else if c < -self.breakaway {
+            c + self.breakaway
+        } else {
+            0.0
+        }
+    }
 }
 
 /// Steps of the drifting spring stiffness between two pre-computed ARXs (ln units: 0.5 %).
@@ -214,25 +239,21 @@ impl Chain {
         self.sat.map_or(v, |s| v.clamp(-s, s))
     }
 
-    /// The command the valve sees now, from the clipped commands `past` (newest first): the
-    /// dead time's interpolation between two of them (what [`Self::command`] does along a record).
-    pub(super) fn delayed(&self, past: &[f64]) -> f64 {
+    /// The command the valve sees now, from the clipped commands `past` (newest first), as
+    /// [`Self::command`] takes it along a record.
+    pub(super) fn delayed(&self, past: &[f64]) -> Command {
         match self.delay {
-            None => past[0],
-            Some((m, f)) => (1.0 - f) * past[m] + f * past[m + 1],
+            None => Command { now: past[0], before: past[0] },
+            Some((m, _)) => Command { now: past[m], before: past[m + 1] },
         }
     }
 
     /// The command after saturation and dead time along a recording (both act on u alone). Before
     /// the recording the valve is taken at its null (0 V).
-    pub(super) fn command(&self, u: &[f64]) -> Vec<f64> {
+    pub(super) fn command(&self, u: &[f64]) -> Vec<Command> {
         let at = |i: isize| if i < 0 { 0.0 } else { self.clip(u[i as usize]) };
-        match self.delay {
-            None => u.iter().map(|&v| self.clip(v)).collect(),
-            Some((m, f)) => {
-                (0..u.len() as isize).map(|t| (1.0 - f) * at(t - m as isize) + f * at(t - m as isize - 1)).collect()
-            }
-        }
+        let m = self.delay.map_or(0, |(m, _)| m as isize);
+        (0..u.len() as isize).map(|t| Command { now: at(t - m), before: at(t - m - 1) }).collect()
     }
 
     pub(super) fn rest(&self) -> State {
@@ -252,24 +273,19 @@ impl Chain {
 
     /// Apply the (saturated, delayed) command `v` at sample `s.t` and advance to `s.t + 1`.
     #[inline]
-    pub(super) fn step(&self, s: &mut State, v: f64) {
+    pub(super) fn step(&self, s: &mut State, v: Command) {
         let tau = s.t as f64 * self.ts;
-        let mut c = v;
-        if let Some(f) = &self.friction {
-            let vel = (s.x[0] - s.x[VELOCITY_WINDOW]) / (VELOCITY_WINDOW as f64 * self.ts);
-            if vel.abs() > f.stick {
-                c -= f.kinetic * vel.signum();
-            } else {
-                c = if c > f.breakaway {
-                    c - f.breakaway
-                } else if c < -f.breakaway {
-                    c + f.breakaway
-                } else {
-                    0.0
-                };
-            }
+        let vel = || (s.x[0] - s.x[VELOCITY_WINDOW]) / (VELOCITY_WINDOW as f64 * self.ts);
+        let flow = |c: f64| self.m.deadzone.apply(self.friction.as_ref().map_or(c, |f| f.offset(c, vel())));
+        let mut d = flow(v.now);
+        if let Some((_, f)) = self.delay.filter(|&(_, f)| f > 0.0) {
+            // The older command holds for the first f of the sample: the valve's flow over it
+            // mixes the two dead-zone outputs. Mixing the commands before the dead zone would
+            // average a controller's sample-to-sample chatter away, and a "dead time" fitted
+            // through that stands for a low-pass of the command (on the healthy rig's square
+            // waves 22–23 ms were named for it).
+            d = (1.0 - f) * d + f * flow(v.before);
         }
-        let mut d = self.m.deadzone.apply(c);
         if let Some(f) = self.friction.as_ref().filter(|f| f.charge > 0.0) {
             // The pressure difference that holds the friction: the flow first swings it across
             // ±charge (play on the integrated flow); only the excess moves the piston.
