@@ -106,7 +106,18 @@ fn fractional_dead_time_mixes_the_dead_zone_outputs() {
             0.75 * at(t as isize - 2) + 0.25 * at(t as isize - 3)
         })
         .collect();
-    assert_all_close(&a.simulate(&u, 0.0), &linear.simulate(&flow, 0.0), 1e-13);
+    let y = a.simulate(&u, 0.0);
+    assert_all_close(&y, &linear.simulate(&flow, 0.0), 1e-13);
+    // The commands mixed before the dead zone give another response: the reference tells them apart.
+    let mixed_commands: Vec<f64> = (0..u.len())
+        .map(|t| {
+            let at = |i: isize| if i < 0 { 0.0 } else { u[i as usize] };
+            m.deadzone.apply(0.75 * at(t as isize - 2) + 0.25 * at(t as isize - 3))
+        })
+        .collect();
+    let other = linear.simulate(&mixed_commands, 0.0);
+    let gap = y.iter().zip(&other).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+    assert!(gap > 1e-4, "mixing the commands differs by only {gap} m");
 }
 
 #[test]

@@ -167,8 +167,9 @@ fn clean_default_rig_gives_no_finding() {
 
 /// The dead-time proof on the default rig (carriage friction, 350 N·s/m). The estimate is low by
 /// 4–10 ms (20.0–25.9 ms on 4 of seeds 1–5, seed 2 silent), as if the identified model were that
-/// much slower than the rig's step-test response; asserted 20–35 ms (at most 10 ms low, which is
-/// also the two-sample floor of the candidate, and 5 ms high) on at least 3 of 5. Before a
+/// much slower than the rig's step-test response. Asserted: named on at least 3 of 5, never above
+/// 35 ms (+5 ms). The range's lower end, 20 ms, checks nothing: it is the candidate's two-sample
+/// floor, below which it names no dead time at all. Before a
 /// fractional dead time mixed the dead zone's outputs rather than the commands (it averaged the
 /// loop's chatter away and so passed for a low-pass as well) it named 23.4–25.0 ms on 5 of 5.
 /// Before the air-spring plausibility rule (a softer spring must resonate below the model's own
@@ -181,6 +182,7 @@ fn default_rig_dead_time_is_named_and_measured() {
 #[test]
 fn rig_dead_time_is_named_and_measured() {
     // 30 ms of extra transport delay (a fieldbus hop): ±5 ms, the model's nk already holds 10 ms.
+    // Fitted 29.2 / 25.7 / 25.2 ms: seed 3 lies 0.2 ms inside the edge.
     named_or_silent(&SEEDS, "dead_time=0.03", "dead_time", "delay_s", 0.025..=0.035, 3);
 }
 
@@ -328,11 +330,12 @@ fn supply_pressure_sets_the_identified_air_spring() {
 /// candidate's terms is the rate relative to the supply at the start, −7000/537 000 = −1.30 %/s;
 /// asserted ±15 % (the candidate takes the start as the model's own supply, the model was
 /// identified at 600 kPa). Given the start supply, the diagnosis reports it in Pa/s too (asserted
-/// against −7000 ± 15 %). Named on 3 of seeds 1–6 at −1.32…−1.39 %/s (−7070…−7460 Pa/s); the other three are read as
-/// a valve saturation (twice: the sagging supply starves the large commands) or a dead time (seed
-/// 6; before a fractional dead time mixed the dead zone's outputs, a softer air spring throughout,
-/// 537 kPa at the start being already softer than the model's), which this test does not forbid — a weaker claim than the other rig proofs'. At −5 kPa/s it is named on
-/// 1 of 6 (docs/diagnosis-on-the-rig.md).
+/// against −7000 ± 15 %). Named on 3 of seeds 1–6 at −1.32…−1.39 %/s (−7070…−7460 Pa/s). The
+/// other three are read as a valve saturation (twice: the sagging supply starves the large
+/// commands) or a 22 ms dead time (seed 6), which this test does not forbid: a weaker claim than
+/// the other rig proofs'. Seed 6 read a softer air spring throughout before a fractional dead time
+/// mixed the dead zone's outputs (537 kPa at the start is already softer than the model's spring).
+/// At −5 kPa/s it is named on 1 of 6 (docs/diagnosis-on-the-rig.md).
 #[test]
 fn rich_model_supply_pressure_drift_is_named_and_measured() {
     let cfg = pipe::rig_config();
@@ -382,7 +385,8 @@ fn rich_model_supply_pressure_drift_is_named_and_measured() {
 /// 26–27 rad/s without it (the mid-stroke stiffness, `air_spring_n_per_m`, gives ×0.71 in
 /// frequency). The diagnosis fits the model's spring at 15.2–16.3 rad/s on seeds 1–6, asserted
 /// ±15 % of that truth on at least 4. The test allows a dead time besides (and only that): seed 1
-/// read the extra lag as a 37 ms one before a fractional dead time mixed the dead zone's outputs. At 0.2 L it is named on 2 of 6 (docs/diagnosis-on-the-rig.md).
+/// read the extra lag as a 37 ms one before a fractional dead time mixed the dead zone's outputs.
+/// At 0.2 L it is named on 2 of 6 (docs/diagnosis-on-the-rig.md).
 #[test]
 fn rich_model_air_compressibility_is_named_and_measured() {
     use epa::model::mode::spring_frequency;

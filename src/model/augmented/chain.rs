@@ -9,8 +9,8 @@ use crate::model::{Arx, Hammerstein};
 const VELOCITY_WINDOW: usize = 3;
 
 /// The command the valve sees during a sample, after saturation and the dead time: the delayed
-/// command `now` and, for a fractional delay of f samples, the one before it, which still holds for
-/// the first f of the sample.
+/// command `now` and, for a delay of m + f samples (0 < f < 1), the one before it, which still
+/// holds for the first f of the sample (`before` is read only then).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Command {
     now: f64,
@@ -252,8 +252,13 @@ impl Chain {
     /// the recording the valve is taken at its null (0 V).
     pub(super) fn command(&self, u: &[f64]) -> Vec<Command> {
         let at = |i: isize| if i < 0 { 0.0 } else { self.clip(u[i as usize]) };
-        let m = self.delay.map_or(0, |(m, _)| m as isize);
-        (0..u.len() as isize).map(|t| Command { now: at(t - m), before: at(t - m - 1) }).collect()
+        match self.delay {
+            None => u.iter().map(|&v| Command { now: self.clip(v), before: self.clip(v) }).collect(),
+            Some((m, _)) => {
+                let m = m as isize;
+                (0..u.len() as isize).map(|t| Command { now: at(t - m), before: at(t - m - 1) }).collect()
+            }
+        }
     }
 
     pub(super) fn rest(&self) -> State {

@@ -12,7 +12,8 @@
 //! ```
 //!
 //! A fractional dead time holds the older of two commands for part of each sample, so it mixes the
-//! dead zone's flows of the two (the commands' own mix would average a loop's chatter away).
+//! flows of the two, each after the friction's offsets and the dead zone (mixing the commands
+//! themselves would average a loop's chatter away).
 //!
 //! A supply drift acts twice: on the flow before the ARX and on the ARX's air spring. An air
 //! compressibility moves the ARX's own air spring when it has one, and is a lag before the ARX only
@@ -54,9 +55,9 @@ pub enum Effect {
         breakaway_charge_v_s: f64,
         stick_velocity_m_s: f64,
     },
-    /// Extra pure input delay in s. A fractional part f mixes the dead-zone outputs of the two
-    /// commands it falls between, f of the older: the flow of a held command delayed by part of a
-    /// sample.
+    /// Extra pure input delay in s. A fractional part f mixes the flows (after friction and dead
+    /// zone) of the two commands it falls between, f of the older: the flow of a held command
+    /// delayed by part of a sample.
     DeadTime { delay_s: f64 },
     /// The valve opening saturates: the command is clipped to ±`u_sat_v` before the dead-zone.
     ValveSaturation { u_sat_v: f64 },
