@@ -30,3 +30,35 @@ pub fn step_reference(ts: f64, y0: f64, d: f64, t_step: f64, duration: f64) -> V
     let k_step = (t_step / ts).round().max(0.0) as usize;
     (0..n).map(|k| if k < k_step { y0 } else { y0 + d }).collect()
 }
+
+/// Random steps for a diagnosis step test: from mid-stroke, every `hold` s a step of a size drawn
+/// from `sizes` (m), up or down at random, turned back towards the middle once the level leaves
+/// the central 36 % of the stroke, so levels stay inside mid ± (18 % of the stroke + the largest
+/// size). Many moves of both directions and several sizes are what a diagnosis needs (a few
+/// steps and long holds excite too little to tell the candidates apart). Reproducible per `seed`.
+/// The diagnosis proofs' reference (30–120 mm every 2 s on the 0.5 m stroke, `tests/diagnose_rig.rs`).
+pub fn random_steps(seed: u64, ts: f64, duration: f64, hold: f64, sizes: (f64, f64), stroke: f64) -> Vec<f64> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed.wrapping_mul(7919) ^ 0xabc);
+    let n = (duration / ts).round().max(0.0) as usize;
+    let per = ((hold / ts).round() as usize).max(1);
+    let mid = 0.5 * stroke;
+    let (lo, hi) = (mid - 0.18 * stroke, mid + 0.18 * stroke);
+    let mut level = mid;
+    let mut r = Vec::with_capacity(n);
+    for k in 0..n {
+        if k % per == 0 && k > 0 {
+            let size = rng.gen_range(sizes.0..sizes.1);
+            let up = if level > hi {
+                false
+            } else if level < lo {
+                true
+            } else {
+                rng.gen_bool(0.5)
+            };
+            level += if up { size } else { -size };
+        }
+        r.push(level);
+    }
+    r
+}

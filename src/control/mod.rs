@@ -57,7 +57,7 @@ pub mod poly;
 mod rst;
 mod spec;
 
-pub use closed_loop::{closed_loop, step_reference};
+pub use closed_loop::{closed_loop, random_steps, step_reference};
 pub use controller::{Controller, Pending};
 pub use file::{ControllerFile, CONTROLLER_FORMAT, CONTROLLER_VERSION};
 pub use metrics::{step_metrics, StepMetrics};

@@ -15,8 +15,6 @@ use epa::model::augmented::AugmentedModel;
 use epa::model::{Hammerstein, ModelFile, Plant};
 use epa::recording::Recording;
 use epa::rig::{Effects, Rig, RigConfig, RigState};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
 pub const IDENT_S: f64 = 40.0;
 
@@ -39,28 +37,9 @@ pub fn steps(seed: u64, ts: f64, duration: f64, hold: f64) -> Vec<f64> {
 /// The proofs' step sizes, m.
 pub const STEP_RANGE_M: (f64, f64) = (0.03, 0.12);
 
-/// [`steps`] with step sizes drawn from `range` (m).
+/// [`steps`] with step sizes drawn from `range` (m): the library's generator on the 0.5 m stroke.
 pub fn steps_sized(seed: u64, ts: f64, duration: f64, hold: f64, range: (f64, f64)) -> Vec<f64> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(7919) ^ 0xabc);
-    let n = (duration / ts).round() as usize;
-    let per = (hold / ts).round() as usize;
-    let mut level: f64 = 0.25;
-    let mut r = Vec::with_capacity(n);
-    for k in 0..n {
-        if k % per == 0 && k > 0 {
-            let mag = rng.gen_range(range.0..range.1);
-            let up = if level > 0.34 {
-                false
-            } else if level < 0.16 {
-                true
-            } else {
-                rng.gen_bool(0.5)
-            };
-            level += if up { mag } else { -mag };
-        }
-        r.push(level);
-    }
-    r
+    epa::control::random_steps(seed, ts, duration, hold, range, 0.5)
 }
 
 /// Identification settings of the proofs: third-order ARX (the integrator and the rig's air-spring

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use epa::control::{closed_loop, Controller, ControllerSpec, Mode};
+use epa::control::{closed_loop, random_steps, Controller, ControllerFile, ControllerSpec, Mode};
 use epa::ident::{record_closed_loop, Excitation, PositionHold};
 use epa::model::ModelFile;
 use epa::rig::{Effects, Rig, RigConfig};
@@ -43,16 +43,26 @@ pub struct Args {
     duration: f64,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Model the step controller is designed from (kind `steps`).
+    /// Model the step controller is designed from with the default design (kind `steps`).
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Controller mode for kind `steps`.
+    /// Controller mode for kind `steps` with `--model`.
     #[arg(long, default_value = "FFIDZ")]
     mode: String,
-    /// Reference for kind `steps`: `POSITION_M@TIME_S,…` (held from each time on).
+    /// A designed controller (controller.json from `epa design`) to run instead of the default
+    /// design from `--model` (kind `steps`).
+    #[arg(long, conflicts_with = "model")]
+    controller: Option<PathBuf>,
+    /// Reference for kind `steps`: `POSITION_M@TIME_S,…` (held from each time on), or `random`:
+    /// steps of 30–120 mm every 2 s, both directions, over the whole recording, drawn from
+    /// `--seed` (the reference of the diagnosis proofs; a diagnosis needs many moves).
     #[arg(long, default_value = "0.15@0,0.25@1,0.2@4,0.35@7,0.1@10,0.3@14,0.25@18")]
     steps: String,
 }
+
+/// `--steps random`: step sizes (m) and hold (s) of the diagnosis proofs' reference.
+const RANDOM_STEP_SIZES_M: (f64, f64) = (0.03, 0.12);
+const RANDOM_STEP_HOLD_S: f64 = 2.0;
 
 fn input(e: impl Into<anyhow::Error>) -> CliError {
     CliError::input(e)
@@ -81,6 +91,35 @@ fn reference(spec: &str, ts: f64, n: usize) -> anyhow::Result<Vec<f64>> {
             points.iter().rev().find(|&&(_, tp)| tp <= t + 1e-12).map(|&(p, _)| p).unwrap_or(points[0].0)
         })
         .collect())
+}
+
+/// The controller of a step test: the designed one of `--controller`, or the default design of
+/// `--mode` from `--model`.
+fn step_controller(args: &Args, cfg: &RigConfig) -> Result<Controller, CliError> {
+    if let Some(path) = &args.controller {
+        let file = ControllerFile::load(path).map_err(input)?;
+        if (file.ts - cfg.ts).abs() > 1e-9 * cfg.ts {
+            return Err(input(anyhow::anyhow!(
+                "{}: the controller runs at Ts = {} s, the rig at {} s",
+                path.display(),
+                file.ts,
+                cfg.ts
+            )));
+        }
+        return file.controller().map_err(input);
+    }
+    let path = args.model.as_ref().ok_or_else(|| {
+        input(anyhow::anyhow!("--kind steps needs --model model.json or --controller controller.json"))
+    })?;
+    let model = ModelFile::load(path).map_err(input)?;
+    let mode = match args.mode.to_ascii_uppercase().as_str() {
+        "PP" => Mode::Pp,
+        "NGIDZ" => Mode::Ngidz,
+        "FFIDZ" => Mode::Ffidz,
+        other => return Err(input(anyhow::anyhow!("--mode `{other}` is not PP, NGIDZ or FFIDZ"))),
+    };
+    let spec = ControllerSpec { mode, u_max: cfg.u_max, ..ControllerSpec::default() };
+    Controller::new(&model.hammerstein(), &spec, model.ts).map_err(input)
 }
 
 pub fn run(args: Args) -> CliResult {
@@ -117,18 +156,20 @@ pub fn run(args: Args) -> CliResult {
             record_closed_loop(&mut rig, &excitation, &hold)
         }
         Kind::Steps => {
-            let path =
-                args.model.as_ref().ok_or_else(|| input(anyhow::anyhow!("--kind steps needs --model model.json")))?;
-            let model = ModelFile::load(path).map_err(input)?;
-            let mode = match args.mode.to_ascii_uppercase().as_str() {
-                "PP" => Mode::Pp,
-                "NGIDZ" => Mode::Ngidz,
-                "FFIDZ" => Mode::Ffidz,
-                other => return Err(input(anyhow::anyhow!("--mode `{other}` is not PP, NGIDZ or FFIDZ"))),
+            let mut ctrl = step_controller(&args, &cfg)?;
+            let r = if args.steps.trim().eq_ignore_ascii_case("random") {
+                let (lo, hi) = RANDOM_STEP_SIZES_M;
+                if hi >= 0.32 * cfg.stroke_m {
+                    return Err(input(anyhow::anyhow!(
+                        "--steps random needs a stroke of more than {:.3} m (the rig's is {} m)",
+                        hi / 0.32,
+                        cfg.stroke_m
+                    )));
+                }
+                random_steps(args.seed, cfg.ts, n as f64 * cfg.ts, RANDOM_STEP_HOLD_S, (lo, hi), cfg.stroke_m)
+            } else {
+                reference(&args.steps, cfg.ts, n).map_err(input)?
             };
-            let spec = ControllerSpec { mode, u_max: cfg.u_max, ..ControllerSpec::default() };
-            let mut ctrl = Controller::new(&model.hammerstein(), &spec, model.ts).map_err(input)?;
-            let r = reference(&args.steps, cfg.ts, n).map_err(input)?;
             rig.set_position(r[0]).map_err(input)?;
             closed_loop(&mut rig, &mut ctrl, &r)
         }
