@@ -48,10 +48,10 @@ fn run(args: &[&str]) -> (i32, String, String) {
 fn concealed_dead_time_is_named_fitted_and_improves_the_fit() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    // The user's situation: identification and step test both on the default rig with 30 ms of extra
-    // delay; `epa rig --kind steps` runs the default FFIDZ design (36 ms fitted today; 32 / 35 / 36 ms
-    // with both recordings on seeds 1 / 3 / 4, seed 1 also naming a 0.89 direction asymmetry).
-    // README's worked example is exactly this.
+    // The user's situation, and README's worked example exactly: identification and step test
+    // both on the default rig with 30 ms of extra delay, the step test under plain PP (the
+    // default design) over random steps. 30 ms fitted on seed 2 today; 30–33 ms on seeds 1–6,
+    // with a 0.90–0.91 direction asymmetry second on seeds 3–6 (README says why).
     ok(&["rig", "--kind", "ident", "--duration", "60", "--effect", "dead_time=0.03", "--out", &p(d, "id.csv")]);
     ok(&["identify", "--recording", &p(d, "id.csv"), "--out", &p(d, "model.json")]);
     ok(&[
@@ -60,6 +60,10 @@ fn concealed_dead_time_is_named_fitted_and_improves_the_fit() {
         "steps",
         "--model",
         &p(d, "model.json"),
+        "--mode",
+        "PP",
+        "--steps",
+        "random",
         "--duration",
         "40",
         "--seed",
@@ -69,14 +73,21 @@ fn concealed_dead_time_is_named_fitted_and_improves_the_fit() {
         "--out",
         &p(d, "steps.csv"),
     ]);
-    ok(&["diagnose", "--model", &p(d, "model.json"), "--recording", &p(d, "steps.csv"), "--out", &p(d, "diag")]);
+    let (code, stdout, stderr) =
+        run(&["diagnose", "--model", &p(d, "model.json"), "--recording", &p(d, "steps.csv"), "--out", &p(d, "diag")]);
+    assert_eq!(code, 0, "{stderr}");
+    // README shows this output: its findings and fit lines must be what the tool prints today.
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    for line in stdout.lines().filter(|l| l.starts_with("1. ") || l.starts_with("2. ") || l.starts_with("With ")) {
+        assert!(readme.contains(line), "README's worked example does not show this line of the output:\n{line}");
+    }
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("diag/diagnosis.json")).unwrap()).unwrap();
     let top = &j["findings"][0];
     assert_eq!(top["effect"], "dead_time", "{j:#}");
     let params = top["parameters"].as_array().unwrap();
     let delay = params.iter().find(|q| q["unit"] == "s").expect("a dead time in s")["value"].as_f64().unwrap();
-    assert!((delay - 0.03).abs() <= 0.01, "fitted dead time {delay} s vs 0.03 s");
+    assert!((delay - 0.03).abs() <= 0.005, "fitted dead time {delay} s vs 0.03 s");
     assert!(d.join("diag/report.html").exists());
     // The augmented model predicts the recording better than the plain one (`epa simulate`).
     let aug = d.join("diag").join(j["augmented_model"].as_str().unwrap());
