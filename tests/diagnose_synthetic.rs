@@ -87,16 +87,20 @@ fn each_concealed_effect_is_named_and_measured_on_three_seeds() {
                 equivalent_ok = (got / dtruth - 1.0).abs() <= tol / truth;
                 equivalent = format!("; {dname} = {got:.5} (from the truth {dtruth:.5})");
             }
-            let ok = ok && equivalent_ok;
+            // The truth has an upper stop only: the summary names that one, not the lower bound the
+            // candidate also fits (at the recording's extreme, where it stops nothing).
+            let wording_ok = name != "end_stop" || (f.summary.contains("(upper)") && !f.summary.contains("lower"));
+            let ok = ok && equivalent_ok && wording_ok;
             let row = format!(
                 "{name:>22} seed {seed}: top {} {pname} = {fitted:.5} (truth {truth}, ±{tol}); 0.5 s fit {:.2} → {:.2} % \
-                 (RMS {:.3} → {:.3} mm){equivalent}; findings {:?}",
+                 (RMS {:.3} → {:.3} mm){equivalent}; findings {:?}; \"{}\"",
                 f.effect,
                 b.nrmse_fit_pct,
                 a.nrmse_fit_pct,
                 b.rms_m * 1e3,
                 a.rms_m * 1e3,
-                d.findings.iter().map(|f| format!("{} {:.1}/{:.2}", f.effect, f.score.delta_bic, f.score.rel_improvement)).collect::<Vec<_>>()
+                d.findings.iter().map(|f| format!("{} {:.1}/{:.2}", f.effect, f.score.delta_bic, f.score.rel_improvement)).collect::<Vec<_>>(),
+                f.summary
             );
             (row, ok)
         })

@@ -6,6 +6,7 @@
 use serde_json::{json, Map};
 
 use super::locate::{self, concentrated, pct, regime_sentence, Labels, Regime};
+use super::plausible::{self, STOP_HOLD_S};
 use super::select::{Problem, Stage};
 use super::{capitalise, Evidence, GainRefit, HeldOutFit, Localisation, Parameter};
 use crate::model::augmented::Effect;
@@ -347,14 +348,33 @@ pub fn explain(i: &Inputs) -> Explained {
             let at_hi = i.idx.iter().filter(|&&t| p.y[t] >= y_max_m - tol).count() as f64 / i.idx.len().max(1) as f64;
             numbers.insert("share_at_lower_stop".into(), json!(at_lo));
             numbers.insert("share_at_upper_stop".into(), json!(at_hi));
-            text.push(format!(
-                "The piston rests against a stop at {:.1} mm in {} and at {:.1} mm in {} of the samples while the command pushes on.",
-                y_min_m * 1e3,
-                pct(at_lo),
-                y_max_m * 1e3,
-                pct(at_hi)
-            ));
-            format!("The model misses the cylinder's end stops ({:.1} mm and {:.1} mm).", y_min_m * 1e3, y_max_m * 1e3)
+            // Name the stops the piston was held against; the other one is fitted only as far as
+            // the recording allows (at or just beyond its extreme, where it stops nothing).
+            let (held_lo, held_hi) = plausible::stop_contact(p, y_min_m, y_max_m);
+            numbers.insert("share_held_at_lower_stop".into(), json!(held_lo));
+            numbers.insert("share_held_at_upper_stop".into(), json!(held_hi));
+            let held = |share: f64| share >= plausible::MIN_STOP_SHARE;
+            let mut stops = vec![];
+            for (name, at, share, y) in [("lower", held_lo, at_lo, y_min_m), ("upper", held_hi, at_hi, y_max_m)] {
+                if held(at) {
+                    stops.push((name, y));
+                    text.push(format!(
+                        "The piston rests against the {name} stop at {:.1} mm in {} of the samples (pushed into \
+                         it for {STOP_HOLD_S:.1} s or more in {}).",
+                        y * 1e3,
+                        pct(share),
+                        pct(at)
+                    ));
+                }
+            }
+            match stops[..] {
+                [(name, y)] => format!("The model misses an end stop at {:.1} mm ({name}).", y * 1e3),
+                _ => format!(
+                    "The model misses the cylinder's end stops at {:.1} mm and {:.1} mm.",
+                    y_min_m * 1e3,
+                    y_max_m * 1e3
+                ),
+            }
         }
     };
     // Where the removed residual lay.

@@ -112,7 +112,7 @@ const STOP_PUSH_SHARE: f64 = 0.25;
 /// breaks away within tens of milliseconds (the one false stop of 24 square-wave runs on the
 /// virtual rig); against a stop the reference lies beyond, the push lasts as long as the
 /// reference stays there (4–24 % of the samples in such holds in the default rig's end-stop proof).
-const STOP_HOLD_S: f64 = 0.2;
+pub(super) const STOP_HOLD_S: f64 = 0.2;
 
 /// An end stop must have the piston resting against it while the command pushes into it, hard
 /// and for a while (otherwise it only clips predictions at the data's extremes, or marks a level
@@ -121,6 +121,25 @@ const STOP_HOLD_S: f64 = 0.2;
 /// piston rests, and an elastic one is pressed into). A side the fit left at its "no stop" bound
 /// is not judged. Each side's push is measured against the largest in its own direction.
 fn stop_not_touched(p: &Problem, y_min_m: f64, y_max_m: f64) -> Option<String> {
+    let (at_lo, at_hi) = stop_contact(p, y_min_m, y_max_m);
+    (at_hi.max(at_lo) < MIN_STOP_SHARE).then(|| {
+        format!(
+            "the piston rests against neither fitted stop (or the recording's extreme) while pushing into it with at \
+             least {:.0} % of the largest valve opening that way for {:.1} s or more ({:.1} % / {:.1} % of the \
+             samples; {:.0} % needed)",
+            100.0 * STOP_PUSH_SHARE,
+            STOP_HOLD_S,
+            100.0 * at_lo,
+            100.0 * at_hi,
+            100.0 * MIN_STOP_SHARE
+        )
+    })
+}
+
+/// The shares of the samples (lower, upper) in which the piston rests against each fitted stop
+/// (or the recording's extreme, if the stop lies beyond it) while the command pushes into it, in
+/// runs of at least [`STOP_HOLD_S`]. A stop fitted out at the candidate's "no stop" margin counts 0.
+pub(super) fn stop_contact(p: &Problem, y_min_m: f64, y_max_m: f64) -> (f64, f64) {
     // Within a few noise levels, or 1 % of the travel for an elastic stop the piston presses into.
     let tol = (3.0 * p.ctx.noise + 2e-4).max(0.01 * p.ctx.y_range());
     let dz = &p.base.deadzone;
@@ -153,23 +172,11 @@ fn stop_not_touched(p: &Problem, y_min_m: f64, y_max_m: f64) -> Option<String> {
         let level = sign * (sign * fitted).min(sign * extreme);
         held(&|t| sign * (p.y[t] - level) >= -tol && sign * dz.apply(p.u[t]) >= push)
     };
-    let (at_hi, at_lo) = (against(1.0, y_max_m, p.ctx.y_max), against(-1.0, y_min_m, p.ctx.y_min));
-    (at_hi.max(at_lo) < MIN_STOP_SHARE).then(|| {
-        format!(
-            "the piston rests against neither fitted stop (or the recording's extreme) while pushing into it with at \
-             least {:.0} % of the largest valve opening that way for {:.1} s or more ({:.1} % / {:.1} % of the \
-             samples; {:.0} % needed)",
-            100.0 * STOP_PUSH_SHARE,
-            STOP_HOLD_S,
-            100.0 * at_lo,
-            100.0 * at_hi,
-            100.0 * MIN_STOP_SHARE
-        )
-    })
+    (against(-1.0, y_min_m, p.ctx.y_min), against(1.0, y_max_m, p.ctx.y_max))
 }
 
 /// The share of the samples an end stop must hold the piston against it for.
-const MIN_STOP_SHARE: f64 = 0.01;
+pub(super) const MIN_STOP_SHARE: f64 = 0.01;
 
 /// Extra dead volume softens the air spring, so its resonance lies below the one the model already
 /// has (`own`, rad/s); a fitted one at or above it is no softer spring (in series it only adds a
