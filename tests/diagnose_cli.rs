@@ -1,5 +1,5 @@
-//! `epa diagnose` through the binary: a concealed dead time on the virtual rig (the user's whole
-//! path: rig → identify → rig steps → diagnose → simulate), a synthetic recording checked against the
+//! `epa diagnose` through the binary: README's worked examples on the virtual rig (the user's whole
+//! path: rig → identify → [design →] rig steps → diagnose → simulate), a synthetic recording checked against the
 //! contract files, and bad input (exit code 2 with a message naming the problem).
 
 mod diagnose_support;
@@ -45,13 +45,14 @@ fn run(args: &[&str]) -> (i32, String, String) {
 }
 
 #[test]
-fn concealed_dead_time_is_named_fitted_and_improves_the_fit() {
+fn the_worked_example_names_the_dead_time_its_model_lacks_and_improves_the_fit() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    // The user's situation, and README's worked example exactly: identification and step test
-    // both on the default rig with 30 ms of extra delay, the step test under plain PP (the
-    // default design) over random steps. 30 ms fitted on seed 2 today; 30–33 ms on seeds 1–6,
-    // with a 0.90–0.91 direction asymmetry second on seeds 3–6 (README says why).
+    // README's worked example exactly: identification and step test both on the default rig with
+    // 30 ms of extra delay, which the model (nk = 1) cannot hold, so the loop designed from it
+    // hunts; the step test under plain PP (the default design) over random steps. 30 ms fitted on
+    // seed 2 today; 30–33 ms on seeds 1–6, a 0.90–0.91 direction asymmetry second on seeds 3–6
+    // (README says why).
     ok(&["rig", "--kind", "ident", "--duration", "60", "--effect", "dead_time=0.03", "--out", &p(d, "id.csv")]);
     ok(&["identify", "--recording", &p(d, "id.csv"), "--out", &p(d, "model.json")]);
     ok(&[
@@ -121,6 +122,67 @@ fn concealed_dead_time_is_named_fitted_and_improves_the_fit() {
     };
     let (plain, augmented) = (rms("plain.csv"), rms("aug.csv"));
     assert!(augmented < 0.8 * plain, "0.5 s-ahead RMS: augmented {augmented} m vs plain {plain} m");
+}
+
+/// README's advice for modest effects, run as README writes it: a model of the healthy rig, the
+/// proofs' brisk PP from `epa design`, random steps; the rig's stop at 0.33 m is named as the upper
+/// stop within the default-rig proof's tolerance, and the printed line is README's.
+#[test]
+fn the_brisk_pp_step_test_names_an_end_stop_against_a_healthy_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&["rig", "--kind", "ident", "--duration", "60", "--out", &p(d, "healthy.csv")]);
+    ok(&["identify", "--recording", &p(d, "healthy.csv"), "--nb", "3", "--out", &p(d, "healthy.json")]);
+    ok(&[
+        "design",
+        "--model",
+        &p(d, "healthy.json"),
+        "--mode",
+        "PP",
+        "--zeta",
+        "1",
+        "--wn",
+        "20",
+        "--out",
+        &p(d, "pp.json"),
+    ]);
+    ok(&[
+        "rig",
+        "--kind",
+        "steps",
+        "--controller",
+        &p(d, "pp.json"),
+        "--steps",
+        "random",
+        "--duration",
+        "40",
+        "--effect",
+        "end_stop=0.33",
+        "--out",
+        &p(d, "stop.csv"),
+    ]);
+    let (code, stdout, stderr) = run(&[
+        "diagnose",
+        "--model",
+        &p(d, "healthy.json"),
+        "--recording",
+        &p(d, "stop.csv"),
+        "--out",
+        &p(d, "diag-stop"),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let first = stdout.lines().next().unwrap_or_default();
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    assert!(readme.contains(&format!("# {first}")), "README does not show the first line printed:\n{first}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("diag-stop/diagnosis.json")).unwrap()).unwrap();
+    let top = &j["findings"][0];
+    assert_eq!(top["effect"], "end_stop", "{j:#}");
+    let y_max = top["parameters"].as_array().unwrap().iter().find(|q| q["name"] == "y_max_m").unwrap()["value"]
+        .as_f64()
+        .unwrap();
+    assert!((0.328..=0.345).contains(&y_max), "upper stop fitted at {y_max} m, the rig's is at 0.33 m");
+    assert!(first.contains("(upper)"), "{first}");
 }
 
 #[test]
