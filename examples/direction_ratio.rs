@@ -1,9 +1,12 @@
-//! The default rig's extend/retract velocity ratio against the valve command, beside the ratio of
-//! the given models: a dead zone with two slopes holds one ratio at every opening, the rig's falls
-//! as the valve opens. Behind README's note on the direction asymmetry a step test driven harder
-//! than the identification names ("When the rig disagrees with the model").
+//! The rig's extend/retract velocity ratio at steady speed, against the valve command, beside the
+//! ratio of the given models. A dead zone with two slopes tends to one ratio as the valve opens;
+//! the rig's falls. This is the physics behind the direction asymmetry that a step test driven
+//! harder than the identification names (README, "When the rig disagrees with the model"). The
+//! velocity is taken mid-stroke at steady speed; `valve_characteristic` takes it 0.3–0.6 s after
+//! the start, where the slow commands are still in their start transient.
 //!
-//! `cargo run --release --example direction_ratio -- [MODEL.json …]`
+//! `cargo run --release --example direction_ratio -- [--seals] [MODEL.json …]`
+//! (`--seals`: the proofs' seals-only rig, 100 N·s/m, instead of the default rig)
 use std::path::Path;
 
 use epa::model::augmented::AugmentedModel;
@@ -28,8 +31,12 @@ fn model_velocity(m: &ModelFile, u: f64) -> f64 {
 }
 
 fn main() {
-    let cfg = RigConfig::default();
-    let files: Vec<String> = std::env::args().skip(1).collect();
+    let mut files: Vec<String> = std::env::args().skip(1).collect();
+    let seals = files.first().is_some_and(|a| a == "--seals");
+    if seals {
+        files.remove(0);
+    }
+    let cfg = if seals { RigConfig { viscous_n_s_per_m: 100.0, ..RigConfig::default() } } else { RigConfig::default() };
     let models: Vec<ModelFile> =
         files.iter().map(|f| ModelFile::load(Path::new(f)).unwrap_or_else(|e| panic!("{f}: {e}"))).collect();
     print!("{:>7} {:>22}", "u", "rig extend/retract");

@@ -77,11 +77,16 @@ fn the_worked_example_names_the_dead_time_its_model_lacks_and_improves_the_fit()
     let (code, stdout, stderr) =
         run(&["diagnose", "--model", &p(d, "model.json"), "--recording", &p(d, "steps.csv"), "--out", &p(d, "diag")]);
     assert_eq!(code, 0, "{stderr}");
-    // README shows this output: its findings and fit lines must be what the tool prints today.
+    // README shows this output: every line but the localisation (elided there) and the file list
+    // (other paths here) must be what the tool prints today, in README's order.
     let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
-    for line in stdout.lines().filter(|l| l.starts_with("1. ") || l.starts_with("2. ") || l.starts_with("With ")) {
-        assert!(readme.contains(line), "README's worked example does not show this line of the output:\n{line}");
-    }
+    let shown: Vec<&str> = stdout.lines().filter(|l| !l.starts_with("Where: ") && !l.starts_with("Wrote ")).collect();
+    assert!(shown.len() >= 3, "{stdout}");
+    assert!(
+        readme.contains(&(shown.join("\n") + "\nWhere: …")),
+        "README's worked example does not show the output:\n{}",
+        shown.join("\n")
+    );
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("diag/diagnosis.json")).unwrap()).unwrap();
     let top = &j["findings"][0];

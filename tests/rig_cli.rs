@@ -91,10 +91,21 @@ fn step_tests_refuse_what_they_cannot_run() {
     refused(&[], "needs --model model.json or --controller controller.json");
     ok(&["design", "--model", &m, "--out", &p(d, "c.json")]);
     refused(&["--model", &m, "--controller", &p(d, "c.json")], "cannot be used with");
+    refused(&["--controller", &p(d, "c.json"), "--mode", "PP"], "cannot be used with");
+    // Model and controller are sampled at 0.01 s; a rig at 0.005 s would run them twice as fast.
+    std::fs::write(d.join("fast.toml"), "ts = 0.005\n").unwrap();
+    refused(
+        &["--controller", &p(d, "c.json"), "--config", &p(d, "fast.toml")],
+        "sampled at Ts = 0.01 s, the rig at 0.005 s",
+    );
+    refused(&["--model", &m, "--config", &p(d, "fast.toml")], "sampled at Ts = 0.01 s, the rig at 0.005 s");
     std::fs::write(d.join("bad.json"), "{\"format\": \"epa-model\"}").unwrap();
     refused(&["--controller", &p(d, "bad.json")], "bad.json");
     std::fs::write(d.join("short.toml"), "stroke_m = 0.3\n").unwrap();
     refused(&["--model", &m, "--config", &p(d, "short.toml"), "--steps", "random"], "needs a stroke of more than");
     refused(&["--model", &m, "--steps", "0.2@0,0.3@x"], "time `x`");
+    let (code, stderr) = epa(&["rig", "--kind", "steps", "--model", &m, "--duration", "0.004", "--out", &out]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("shorter than one sample"), "{stderr}");
     assert!(!Path::new(&out).exists(), "nothing written on refusal");
 }

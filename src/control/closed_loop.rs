@@ -48,7 +48,8 @@ pub fn random_steps(seed: u64, ts: f64, duration: f64, hold: f64, sizes: (f64, f
     let mut r = Vec::with_capacity(n);
     for k in 0..n {
         if k % per == 0 && k > 0 {
-            let size = rng.gen_range(sizes.0..sizes.1);
+            // One size when the range is empty (`gen_range` would panic on it).
+            let size = if sizes.1 > sizes.0 { rng.gen_range(sizes.0..sizes.1) } else { sizes.0 };
             let up = if level > hi {
                 false
             } else if level < lo {

@@ -353,22 +353,22 @@ pub fn explain(i: &Inputs) -> Explained {
             let (held_lo, held_hi) = plausible::stop_contact(p, y_min_m, y_max_m);
             numbers.insert("share_held_at_lower_stop".into(), json!(held_lo));
             numbers.insert("share_held_at_upper_stop".into(), json!(held_hi));
-            let held = |share: f64| share >= plausible::MIN_STOP_SHARE;
-            let mut stops = vec![];
-            for (name, at, share, y) in [("lower", held_lo, at_lo, y_min_m), ("upper", held_hi, at_hi, y_max_m)] {
-                if held(at) {
-                    stops.push((name, y));
-                    text.push(format!(
-                        "The piston rests against the {name} stop at {:.1} mm in {} of the samples (pushed into \
-                         it for {STOP_HOLD_S:.1} s or more in {}).",
-                        y * 1e3,
-                        pct(share),
-                        pct(at)
-                    ));
-                }
+            let (name_lo, name_hi) = stops_to_name(held_lo, held_hi);
+            let sides: Vec<(&str, f64, f64)> =
+                [("lower", y_min_m, held_lo, name_lo), ("upper", y_max_m, held_hi, name_hi)]
+                    .into_iter()
+                    .filter(|s| s.3)
+                    .map(|(name, y, share, _)| (name, y, share))
+                    .collect();
+            for &(name, _, share) in &sides {
+                text.push(format!(
+                    "The piston is held against the {name} stop, pushing into it for {STOP_HOLD_S:.1} s or more, in {} \
+                     of the samples.",
+                    pct(share)
+                ));
             }
-            match stops[..] {
-                [(name, y)] => format!("The model misses an end stop at {:.1} mm ({name}).", y * 1e3),
+            match sides[..] {
+                [(name, y, _)] => format!("The model misses an end stop at {:.1} mm ({name}).", y * 1e3),
                 _ => format!(
                     "The model misses the cylinder's end stops at {:.1} mm and {:.1} mm.",
                     y_min_m * 1e3,
@@ -411,6 +411,19 @@ fn early_late(e: &[f64], idx: &[usize], ts: f64, duration: f64) -> (f64, f64) {
     let first: f64 = idx.iter().filter(|&&t| (t as f64 * ts) < duration / 3.0).map(|&t| e[t]).sum();
     let last: f64 = idx.iter().filter(|&&t| (t as f64 * ts) >= 2.0 * duration / 3.0).map(|&t| e[t]).sum();
     (first / total, last / total)
+}
+
+/// Which end stops (lower, upper) a finding names, from the shares of the samples the piston is
+/// held against each: those held on [`plausible::MIN_STOP_SHARE`] of them. Neither can follow
+/// only from the joint re-fit moving a stop after the plausibility check: then the one held more,
+/// or both when that does not decide.
+fn stops_to_name(held_lo: f64, held_hi: f64) -> (bool, bool) {
+    let held = |share: f64| share >= plausible::MIN_STOP_SHARE;
+    match (held(held_lo), held(held_hi)) {
+        (false, false) if held_lo != held_hi => (held_lo > held_hi, held_hi > held_lo),
+        (false, false) => (true, true),
+        named => named,
+    }
 }
 
 fn fit_words(f: &[HeldOutFit]) -> String {
@@ -472,4 +485,19 @@ pub fn overall_summary(
         s += &format!("Where: {}\n", capitalise(t));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::stops_to_name;
+
+    #[test]
+    fn an_end_stop_finding_names_the_stops_the_piston_was_held_against() {
+        assert_eq!(stops_to_name(0.0, 0.08), (false, true));
+        assert_eq!(stops_to_name(0.05, 0.0), (true, false));
+        assert_eq!(stops_to_name(0.02, 0.03), (true, true));
+        // Below the plausibility share on both sides (a joint re-fit moved them): the one held more.
+        assert_eq!(stops_to_name(0.004, 0.001), (true, false));
+        assert_eq!(stops_to_name(0.0, 0.0), (true, true));
+    }
 }

@@ -1,6 +1,7 @@
 //! `epa rig`: record an experiment from the virtual rig to CSV (DESIGN.md §5), with load and physical
 //! effects selectable. Two kinds: `ident` (rich excitation under a weak position hold, open-loop
-//! identification data) and `steps` (closed loop under the controller designed from `--model`).
+//! identification data) and `steps` (closed loop under the default design from `--model`, or a
+//! designed controller from `--controller`; over a given step profile or random steps).
 
 use std::path::PathBuf;
 
@@ -16,7 +17,7 @@ use crate::cli::{CliError, CliResult};
 enum Kind {
     /// Rich multisine + random steps under a weak position hold (for `epa identify`).
     Ident,
-    /// Closed-loop reference steps under the pole-placement controller (needs --model).
+    /// Closed-loop reference steps under the pole-placement controller (needs --model or --controller).
     Steps,
 }
 
@@ -47,7 +48,7 @@ pub struct Args {
     #[arg(long)]
     model: Option<PathBuf>,
     /// Controller mode for kind `steps` with `--model`.
-    #[arg(long, default_value = "FFIDZ")]
+    #[arg(long, default_value = "FFIDZ", conflicts_with = "controller")]
     mode: String,
     /// A designed controller (controller.json from `epa design`) to run instead of the default
     /// design from `--model` (kind `steps`).
@@ -98,20 +99,14 @@ fn reference(spec: &str, ts: f64, n: usize) -> anyhow::Result<Vec<f64>> {
 fn step_controller(args: &Args, cfg: &RigConfig) -> Result<Controller, CliError> {
     if let Some(path) = &args.controller {
         let file = ControllerFile::load(path).map_err(input)?;
-        if (file.ts - cfg.ts).abs() > 1e-9 * cfg.ts {
-            return Err(input(anyhow::anyhow!(
-                "{}: the controller runs at Ts = {} s, the rig at {} s",
-                path.display(),
-                file.ts,
-                cfg.ts
-            )));
-        }
+        same_period(path, file.ts, cfg.ts, "controller")?;
         return file.controller().map_err(input);
     }
     let path = args.model.as_ref().ok_or_else(|| {
         input(anyhow::anyhow!("--kind steps needs --model model.json or --controller controller.json"))
     })?;
     let model = ModelFile::load(path).map_err(input)?;
+    same_period(path, model.ts, cfg.ts, "model")?;
     let mode = match args.mode.to_ascii_uppercase().as_str() {
         "PP" => Mode::Pp,
         "NGIDZ" => Mode::Ngidz,
@@ -120,6 +115,18 @@ fn step_controller(args: &Args, cfg: &RigConfig) -> Result<Controller, CliError>
     };
     let spec = ControllerSpec { mode, u_max: cfg.u_max, ..ControllerSpec::default() };
     Controller::new(&model.hammerstein(), &spec, model.ts).map_err(input)
+}
+
+/// The controller runs once per rig sample: a file made for another Ts would run at the wrong
+/// speed.
+fn same_period(path: &std::path::Path, ts: f64, rig_ts: f64, what: &str) -> Result<(), CliError> {
+    if (ts - rig_ts).abs() > 1e-9 * rig_ts {
+        return Err(input(anyhow::anyhow!(
+            "{}: the {what} is sampled at Ts = {ts} s, the rig at {rig_ts} s",
+            path.display()
+        )));
+    }
+    Ok(())
 }
 
 pub fn run(args: Args) -> CliResult {
@@ -147,6 +154,9 @@ pub fn run(args: Args) -> CliResult {
         return Err(input(anyhow::anyhow!("--duration must be positive (got {})", args.duration)));
     }
     let n = (args.duration / cfg.ts).round() as usize;
+    if n == 0 {
+        return Err(input(anyhow::anyhow!("--duration {} s is shorter than one sample ({} s)", args.duration, cfg.ts)));
+    }
     let mut rig = Rig::new(&cfg, &effects, args.seed).map_err(input)?;
     let rec = match args.kind {
         Kind::Ident => {
