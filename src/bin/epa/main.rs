@@ -32,6 +32,12 @@ enum Verb {
     /// Free-run or k-step-ahead prediction of a recording's y from its u.
     Simulate(simulate::Args),
     /// Find the physics a model misses, from a recording that disagrees with it.
+    ///
+    /// Best from a closed-loop step test over many moves of both directions and sizes, under a
+    /// brisk design: e.g. `epa design --mode PP --zeta 1 --wn 20` and
+    /// `epa rig --kind steps --controller … --steps random` (README, "When the rig disagrees with
+    /// the model"). A slow, calm loop hardly shows a delay; a single sine cannot tell a dead time
+    /// from a softer air spring.
     Diagnose(diagnose::Args),
     /// Record an experiment from the virtual rig to CSV.
     Rig(rig::Args),
