@@ -48,6 +48,9 @@ pub struct Series<'a> {
     pub label: String,
     pub x: &'a [f64],
     pub y: &'a [f64],
+    /// A fixed colour (RGB), so that one role keeps its colour across charts; else the palette's
+    /// next.
+    pub colour: Option<(u8, u8, u8)>,
 }
 
 /// A chart: title, axis labels, traces, and optional shaded x-intervals (e.g. located windows).
@@ -71,7 +74,13 @@ impl<'a> Chart<'a> {
     }
 
     pub fn line(mut self, label: &str, x: &'a [f64], y: &'a [f64]) -> Self {
-        self.series.push(Series { label: label.into(), x, y });
+        self.series.push(Series { label: label.into(), x, y, colour: None });
+        self
+    }
+
+    /// A trace in a fixed colour (RGB).
+    pub fn line_coloured(mut self, label: &str, x: &'a [f64], y: &'a [f64], colour: (u8, u8, u8)) -> Self {
+        self.series.push(Series { label: label.into(), x, y, colour: Some(colour) });
         self
     }
 
@@ -143,7 +152,10 @@ impl<'a> Chart<'a> {
                 .map_err(|e| err(&e))?;
         }
         for (i, s) in self.series.iter().enumerate() {
-            let color = Palette99::pick(i).to_rgba();
+            let color = match s.colour {
+                Some((r, g, b)) => RGBColor(r, g, b).to_rgba(),
+                None => Palette99::pick(i).to_rgba(),
+            };
             chart
                 .draw_series(LineSeries::new(s.x.iter().copied().zip(s.y.iter().copied()), color.stroke_width(2)))
                 .map_err(|e| err(&e))?
@@ -180,5 +192,18 @@ mod tests {
         assert_eq!(&bytes[1..4], b"PNG");
         let svg = chart.to_svg(640, 400).unwrap();
         assert!(svg.contains("<svg") && svg.contains("step"));
+    }
+
+    #[test]
+    fn a_fixed_colour_is_drawn_whatever_the_trace_order() {
+        let x = [0.0, 1.0, 2.0];
+        let stroke = |c: (u8, u8, u8)| format!("stroke=\"#{:02X}{:02X}{:02X}\"", c.0, c.1, c.2);
+        let c = (38, 139, 210);
+        let first = Chart::new("a", "x", "y").line_coloured("m", &x, &x, c).line("n", &x, &x).to_svg(320, 200).unwrap();
+        let second =
+            Chart::new("a", "x", "y").line("n", &x, &x).line_coloured("m", &x, &x, c).to_svg(320, 200).unwrap();
+        // The trace and its legend mark, in both charts.
+        assert_eq!(first.matches(&stroke(c)).count(), 2, "{first}");
+        assert_eq!(second.matches(&stroke(c)).count(), 2);
     }
 }

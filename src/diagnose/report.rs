@@ -209,6 +209,12 @@ fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
+/// One colour per role in every chart of the report: the recording, the model as given, the model
+/// with the effects found.
+const MEASURED: (u8, u8, u8) = (40, 40, 40);
+const GIVEN: (u8, u8, u8) = (220, 50, 47);
+const AUGMENTED: (u8, u8, u8) = (38, 139, 210);
+
 pub fn html(d: &Diagnosis, s: &Series) -> anyhow::Result<String> {
     let w = 960;
     let h = 360;
@@ -218,17 +224,17 @@ pub fn html(d: &Diagnosis, s: &Series) -> anyhow::Result<String> {
     let (rb, ra) = (mm(&s.res_before), mm(&s.res_after));
     let lh = format!("{:.1} s-ahead prediction", s.long_horizon_s);
     let svg1 = Chart::new(&format!("Recording vs model ({lh})"), "time (s)", "y (mm)")
-        .line("measured", &t, &y)
-        .line("model as given", &t, &pb)
-        .line("augmented model", &t, &pa)
+        .line_coloured("measured", &t, &y, MEASURED)
+        .line_coloured("model as given", &t, &pb, GIVEN)
+        .line_coloured("augmented model", &t, &pa, AUGMENTED)
         .to_svg(w, h)?;
     let svg2 = Chart::new(
         &format!("{:.1} s-ahead residual (located windows shaded)", s.short_horizon_s),
         "time (s)",
         "residual (mm)",
     )
-    .line("model as given", &t, &rb)
-    .line("augmented model", &t, &ra)
+    .line_coloured("model as given", &t, &rb, GIVEN)
+    .line_coloured("augmented model", &t, &ra, AUGMENTED)
     .shade(&s.windows)
     .to_svg(w, h)?;
     let mut out = String::new();
@@ -283,8 +289,8 @@ pre{background:#f6f6f6;padding:1em;white-space:pre-wrap}</style></head><body>\n"
         );
         if !rp.x.is_empty() {
             out += &Chart::new(&rp.title, &rp.x_label, &rp.y_label)
-                .line("model before", &rp.x, &rp.before)
-                .line("with the effect", &rp.x, &rp.after)
+                .line_coloured("model as given", &rp.x, &rp.before, GIVEN)
+                .line_coloured("with the effect", &rp.x, &rp.after, AUGMENTED)
                 .to_svg(w, 320)?;
         }
     }
