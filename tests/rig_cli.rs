@@ -92,6 +92,8 @@ fn step_tests_refuse_what_they_cannot_run() {
     ok(&["design", "--model", &m, "--out", &p(d, "c.json")]);
     refused(&["--model", &m, "--controller", &p(d, "c.json")], "cannot be used with");
     refused(&["--controller", &p(d, "c.json"), "--mode", "PP"], "cannot be used with");
+    ok(&["design", "--model", &m, "--u-max", "8", "--out", &p(d, "wide.json")]);
+    refused(&["--controller", &p(d, "wide.json")], "command limit ±8 V exceeds the rig's ±5 V");
     // Model and controller are sampled at 0.01 s; a rig at 0.005 s would run them twice as fast.
     std::fs::write(d.join("fast.toml"), "ts = 0.005\n").unwrap();
     refused(

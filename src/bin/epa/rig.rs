@@ -100,6 +100,15 @@ fn step_controller(args: &Args, cfg: &RigConfig) -> Result<Controller, CliError>
     if let Some(path) = &args.controller {
         let file = ControllerFile::load(path).map_err(input)?;
         same_period(path, file.ts, cfg.ts, "controller")?;
+        if file.spec.u_max > cfg.u_max {
+            // The rig clips the command; the recording would hold commands the valve never saw.
+            return Err(input(anyhow::anyhow!(
+                "{}: the controller's command limit ±{} V exceeds the rig's ±{} V",
+                path.display(),
+                file.spec.u_max,
+                cfg.u_max
+            )));
+        }
         return file.controller().map_err(input);
     }
     let path = args.model.as_ref().ok_or_else(|| {
