@@ -39,6 +39,21 @@ impl Recording {
         self.time.len()
     }
 
+    /// Drop the first `n` samples of every column (a warm-up that is not part of the record); the
+    /// times of the rest are kept, so events timed from the start keep their times.
+    pub fn drop_first(&mut self, n: usize) {
+        let n = n.min(self.len());
+        self.time.drain(..n);
+        self.u.drain(..n);
+        self.y.drain(..n);
+        if let Some(r) = self.r.as_mut() {
+            r.drain(..n);
+        }
+        for (_, col) in self.extra.iter_mut() {
+            col.drain(..n.min(col.len()));
+        }
+    }
+
     pub fn is_empty(&self) -> bool {
         self.time.is_empty()
     }

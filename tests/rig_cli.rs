@@ -58,6 +58,34 @@ fn random_steps_move_every_two_seconds_by_30_to_120_mm_inside_the_stroke() {
 }
 
 #[test]
+fn a_warm_up_runs_unrecorded_before_the_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let m = model(d);
+    let args = ["--model", &m, "--mode", "PP", "--steps", "random", "--seed", "3"];
+    let mut long = args.to_vec();
+    long.extend_from_slice(&["--duration", "23"]);
+    let mut warm = args.to_vec();
+    warm.extend_from_slice(&["--warmup", "3"]);
+    // `steps` records 20 s; the same run of 23 s from the start, without its first 3 s.
+    let whole = {
+        let out = p(d, "whole.csv");
+        let mut a = vec!["rig", "--kind", "steps", "--out", &out];
+        a.extend_from_slice(&long);
+        ok(&a);
+        Recording::read_csv(Path::new(&out)).unwrap()
+    };
+    let rec = steps(d, "warm.csv", &warm);
+    assert_eq!(rec.len(), 2000);
+    assert!((rec.time[0] - 3.0).abs() < 1e-9, "the record starts at the warm-up's end: {}", rec.time[0]);
+    assert_eq!(rec.u, whole.u[300..]);
+    assert_eq!(rec.y, whole.y[300..]);
+    let (code, stderr) = epa(&["rig", "--kind", "ident", "--warmup", "3", "--out", &p(d, "i.csv")]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("--warmup is for --kind steps"), "{stderr}");
+}
+
+#[test]
 fn a_designed_controller_runs_as_designed() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

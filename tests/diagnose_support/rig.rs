@@ -139,20 +139,6 @@ impl Pipeline {
 /// Warm-up of the richer pipeline: steps run before the recorded step test, whose 36 s follow.
 pub const RICH_WARMUP_S: f64 = 9.0;
 
-/// `rec` without its first `n` samples (all columns; time keeps its values).
-fn drop_start(rec: &mut Recording, n: usize) {
-    let n = n.min(rec.len());
-    rec.time.drain(..n);
-    rec.u.drain(..n);
-    rec.y.drain(..n);
-    if let Some(r) = rec.r.as_mut() {
-        r.drain(..n);
-    }
-    for (_, col) in rec.extra.iter_mut() {
-        col.drain(..n.min(col.len()));
-    }
-}
-
 /// Identification recording + identification on the healthy rig, then a closed-loop step test on
 /// the rig with `effects` on.
 pub fn record(cfg: &RigConfig, effects: &Effects, seed: u64) -> Case {
@@ -184,7 +170,7 @@ pub fn record_with(cfg: &RigConfig, effects: &Effects, seed: u64, pipeline: &Pip
     let mut rig = Rig::new(cfg, effects, seed + 1000).expect("rig");
     rig.set_position(r[0]).unwrap();
     let mut steps = closed_loop(&mut rig, &mut ctrl, &r);
-    drop_start(&mut steps, (pipeline.warmup_s / cfg.ts).round() as usize);
+    steps.drop_first((pipeline.warmup_s / cfg.ts).round() as usize);
     Case { model, steps }
 }
 

@@ -54,6 +54,11 @@ pub struct Args {
     /// design from `--model` (kind `steps`).
     #[arg(long, conflicts_with = "model")]
     controller: Option<PathBuf>,
+    /// Seconds of the step test run before the recording starts (kind `steps`), so that the
+    /// chambers reach their working state first; the recording's time starts there, and effects
+    /// timed from the start (`load_change=T:…`, drifts) count from the warm-up's start.
+    #[arg(long, default_value_t = 0.0)]
+    warmup: f64,
     /// Reference for kind `steps`: `POSITION_M@TIME_S,…` (held from each time on), or `random`:
     /// steps of 30–120 mm every 2 s, both directions, over the whole recording, drawn from
     /// `--seed` (the reference of the diagnosis proofs; a diagnosis needs many moves).
@@ -169,12 +174,20 @@ pub fn run(args: Args) -> CliResult {
     let mut rig = Rig::new(&cfg, &effects, args.seed).map_err(input)?;
     let rec = match args.kind {
         Kind::Ident => {
+            if args.warmup != 0.0 {
+                return Err(input(anyhow::anyhow!("--warmup is for --kind steps")));
+            }
             let hold = PositionHold { u_max: cfg.u_max, y_ref: 0.5 * cfg.stroke_m, ..PositionHold::default() };
             rig.set_position(hold.y_ref).map_err(input)?;
             let excitation = Excitation::rich(args.seed).samples(n, cfg.ts).map_err(input)?;
             record_closed_loop(&mut rig, &excitation, &hold)
         }
         Kind::Steps => {
+            if !(args.warmup.is_finite() && args.warmup >= 0.0) {
+                return Err(input(anyhow::anyhow!("--warmup must be ≥ 0 s (got {})", args.warmup)));
+            }
+            let warm = (args.warmup / cfg.ts).round() as usize;
+            let n = n + warm;
             let mut ctrl = step_controller(&args, &cfg)?;
             let r = if args.steps.trim().eq_ignore_ascii_case("random") {
                 let (lo, hi) = RANDOM_STEP_SIZES_M;
@@ -190,7 +203,9 @@ pub fn run(args: Args) -> CliResult {
                 reference(&args.steps, cfg.ts, n).map_err(input)?
             };
             rig.set_position(r[0]).map_err(input)?;
-            closed_loop(&mut rig, &mut ctrl, &r)
+            let mut rec = closed_loop(&mut rig, &mut ctrl, &r);
+            rec.drop_first(warm);
+            rec
         }
     };
     rec.write_csv(&args.out)
