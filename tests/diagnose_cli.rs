@@ -190,6 +190,63 @@ fn the_brisk_pp_step_test_names_an_end_stop_against_a_healthy_model() {
     assert!(first.contains("(upper)"), "{first}");
 }
 
+/// README's richer pipeline from the command line (seals-only rig, fifth-order model, 9 s of
+/// warm-up): a 3 V valve saturation is named within the library proof's ±0.4 V.
+#[test]
+fn the_richer_pipeline_names_a_valve_saturation_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("seals.toml"), "viscous_n_s_per_m = 100.0\n").unwrap();
+    let seals = p(d, "seals.toml");
+    ok(&["rig", "--kind", "ident", "--config", &seals, "--duration", "60", "--out", &p(d, "id5.csv")]);
+    ok(&["identify", "--recording", &p(d, "id5.csv"), "--na", "5", "--nb", "5", "--out", &p(d, "m5.json")]);
+    ok(&[
+        "design",
+        "--model",
+        &p(d, "m5.json"),
+        "--mode",
+        "PP",
+        "--zeta",
+        "1",
+        "--wn",
+        "20",
+        "--out",
+        &p(d, "pp5.json"),
+    ]);
+    ok(&[
+        "rig",
+        "--kind",
+        "steps",
+        "--config",
+        &seals,
+        "--controller",
+        &p(d, "pp5.json"),
+        "--steps",
+        "random",
+        "--warmup",
+        "9",
+        "--duration",
+        "36",
+        "--effect",
+        "valve_saturation=3",
+        "--out",
+        &p(d, "sat.csv"),
+    ]);
+    let (code, stdout, stderr) =
+        run(&["diagnose", "--model", &p(d, "m5.json"), "--recording", &p(d, "sat.csv"), "--out", &p(d, "diag-sat")]);
+    assert_eq!(code, 0, "{stderr}");
+    let first = stdout.lines().next().unwrap_or_default();
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let shown = first.split(':').next().unwrap_or_default();
+    assert!(readme.contains(&format!("# {shown}:")), "README does not show the first line printed:\n{first}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("diag-sat/diagnosis.json")).unwrap()).unwrap();
+    let top = &j["findings"][0];
+    assert_eq!(top["effect"], "valve_saturation", "{j:#}");
+    let v = top["parameters"][0]["value"].as_f64().unwrap();
+    assert!((v - 3.0).abs() <= 0.4, "saturation fitted at {v} V, the rig's is at 3 V");
+}
+
 #[test]
 fn diagnoses_a_dead_time_and_writes_the_contract_files() {
     let dir = tempfile::tempdir().unwrap();
