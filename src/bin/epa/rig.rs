@@ -39,9 +39,11 @@ pub struct Args {
     /// Rig configuration file (JSON or TOML, fields of RigConfig; missing fields take defaults).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Recording length, s.
+    /// Recording length, s (after any warm-up).
     #[arg(long, default_value_t = 40.0)]
     duration: f64,
+    /// Seed of the rig's noise and of the excitation or the random steps (same seed, same
+    /// recording).
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Model the step controller is designed from with the default design (kind `steps`).
