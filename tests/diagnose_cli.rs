@@ -31,6 +31,11 @@ fn ok(args: &[&str]) {
     assert!(o.status.success(), "epa {args:?}: {}", String::from_utf8_lossy(&o.stderr));
 }
 
+/// README.md, whose worked examples these tests run.
+fn readme() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap()
+}
+
 fn p(dir: &Path, name: &str) -> String {
     dir.join(name).display().to_string()
 }
@@ -79,7 +84,7 @@ fn the_worked_example_names_the_dead_time_its_model_lacks_and_improves_the_fit()
     assert_eq!(code, 0, "{stderr}");
     // README shows this output: every line but the localisation (elided there) and the file list
     // (other paths here) must be what the tool prints today, in README's order.
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let readme = readme();
     let shown: Vec<&str> = stdout.lines().filter(|l| !l.starts_with("Where: ") && !l.starts_with("Wrote ")).collect();
     assert!(shown.len() >= 3, "{stdout}");
     assert!(
@@ -177,7 +182,7 @@ fn the_brisk_pp_step_test_names_an_end_stop_against_a_healthy_model() {
     ]);
     assert_eq!(code, 0, "{stderr}");
     let first = stdout.lines().next().unwrap_or_default();
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let readme = readme();
     assert!(readme.contains(&format!("# {first}")), "README does not show the first line printed:\n{first}");
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("diag-stop/diagnosis.json")).unwrap()).unwrap();
@@ -236,7 +241,7 @@ fn the_richer_pipeline_names_a_valve_saturation_from_the_command_line() {
         run(&["diagnose", "--model", &p(d, "m5.json"), "--recording", &p(d, "sat.csv"), "--out", &p(d, "diag-sat")]);
     assert_eq!(code, 0, "{stderr}");
     let first = stdout.lines().next().unwrap_or_default();
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let readme = readme();
     let shown = first.split(':').next().unwrap_or_default();
     assert!(readme.contains(&format!("# {shown}:")), "README does not show the first line printed:\n{first}");
     let j: serde_json::Value =
