@@ -141,6 +141,8 @@ impl<'a> Chart<'a> {
             .x_desc(&self.x_label)
             .y_desc(&self.y_label)
             .label_style(("sans-serif", 13))
+            .x_label_formatter(&|v| tick_label(*v, x1 - x0))
+            .y_label_formatter(&|v| tick_label(*v, y1 - y0))
             .draw()
             .map_err(|e| err(&e))?;
         for &(a, b) in &self.shaded {
@@ -176,9 +178,36 @@ impl<'a> Chart<'a> {
     }
 }
 
+/// An axis label for tick value `v` on an axis spanning `span`: one decimal finer than a tenth of
+/// the span (about plotters' tick step), trailing zeros trimmed, and a rounding-error tick at zero
+/// printed as "0" rather than "-0.0".
+fn tick_label(v: f64, span: f64) -> String {
+    let step = span.abs() / 10.0;
+    let decimals =
+        if step > 0.0 && step.is_finite() { (1.0 - step.log10().floor()).clamp(0.0, 9.0) as usize } else { 3 };
+    let mut s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s = s.trim_end_matches('0').trim_end_matches('.').to_string();
+    }
+    if s == "-0" {
+        s = "0".into();
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tick_labels_are_short_and_never_negative_zero() {
+        assert_eq!(tick_label(-1e-17, 1.0), "0");
+        assert_eq!(tick_label(-0.0, 0.02), "0");
+        assert_eq!(tick_label(0.25, 2.0), "0.25");
+        assert_eq!(tick_label(-0.004, 0.02), "-0.004");
+        assert_eq!(tick_label(150.0, 300.0), "150");
+        assert_eq!(tick_label(35.5, 40.0), "35.5");
+    }
 
     #[test]
     fn writes_png_and_svg() {
