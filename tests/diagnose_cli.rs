@@ -193,6 +193,16 @@ fn the_brisk_pp_step_test_names_an_end_stop_against_a_healthy_model() {
         .unwrap();
     assert!((0.328..=0.345).contains(&y_max), "upper stop fitted at {y_max} m, the rig's is at 0.33 m");
     assert!(first.contains("(upper)"), "{first}");
+    // The evidence names the largest position the piston reached, read here from the CSV.
+    let csv = std::fs::read_to_string(d.join("stop.csv")).unwrap();
+    let y_col = csv.lines().next().unwrap().split(',').position(|c| c == "y").unwrap();
+    let reached = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(y_col).unwrap().parse::<f64>().unwrap())
+        .fold(f64::NEG_INFINITY, f64::max);
+    let held = format!("the recording's largest position is {:.1} mm", reached * 1e3);
+    assert!(top["evidence"]["text"].as_array().unwrap().iter().any(|t| t.as_str().unwrap().contains(&held)), "{j:#}");
 }
 
 /// README's richer pipeline from the command line (seals-only rig, fifth-order model, 9 s of

@@ -361,9 +361,14 @@ pub fn explain(i: &Inputs) -> Explained {
                     .map(|(name, y, share, _)| (name, y, share))
                     .collect();
             for &(name, _, share) in &sides {
+                // The recording's extreme beside the fitted position: a stop fitted a little beyond
+                // it (where the long-horizon prediction is cut off) is no position the piston reached.
+                let (word, extreme) =
+                    if name == "lower" { ("smallest", p.ctx.y_min) } else { ("largest", p.ctx.y_max) };
                 text.push(format!(
-                    "The piston is held against the {name} stop, pushing into it for {STOP_HOLD_S:.1} s or more, in {} \
-                     of the samples.",
+                    "The piston is held against the {name} stop (the recording's {word} position is {:.1} mm), pushing \
+                     into it for {STOP_HOLD_S:.1} s or more, in {} of the samples.",
+                    extreme * 1e3,
                     pct(share)
                 ));
             }
