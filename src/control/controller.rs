@@ -203,6 +203,12 @@ impl Pending {
             Sample::Run { u, .. } => u,
         }
     }
+
+    /// True when finite inputs gave a non-finite linear command, so the sample holds the valve at
+    /// null: a host that can report it (an FMU) should, where the rig's loop just holds.
+    pub fn overflowed(&self) -> bool {
+        matches!(self.0, Sample::Overflow { .. })
+    }
 }
 
 /// One evaluated sample, before it is committed to the history.

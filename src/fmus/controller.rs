@@ -205,6 +205,10 @@ impl FmuModel for EpaController {
         let (r, y) = (values.real(VR_R), values.real(VR_Y));
         self.pending_inputs = (r.to_bits(), y.to_bits());
         let u = self.ctrl.evaluate_into(r, y, &mut self.pending);
+        // An overflow holds the valve at null (u = 0): only then is the sample's kind looked at.
+        if u == 0.0 && self.pending.as_ref().is_some_and(|p| p.overflowed()) {
+            return Err(overflowed(r, y));
+        }
         values.set_real(VR_U, u);
         Ok(())
     }
@@ -212,10 +216,14 @@ impl FmuModel for EpaController {
     #[inline(always)]
     fn step(&mut self, values: &mut Values) -> Result<(), ModelError> {
         let (r, y) = (values.real(VR_R), values.real(VR_Y));
-        let u = match self.pending.take() {
-            Some(p) if self.pending_inputs == (r.to_bits(), y.to_bits()) => self.ctrl.commit(p),
-            _ => step_afresh(&mut self.ctrl, r, y),
+        let p = match self.pending.take() {
+            Some(p) if self.pending_inputs == (r.to_bits(), y.to_bits()) => p,
+            _ => evaluate_afresh(&self.ctrl, r, y),
         };
+        if p.overflowed() {
+            return Err(overflowed(r, y));
+        }
+        let u = self.ctrl.commit(p);
         if !u.is_finite() {
             return Err(non_finite_command(u));
         }
@@ -224,11 +232,18 @@ impl FmuModel for EpaController {
 }
 
 /// A step without a matching read of `u` (the host changed an input after reading, or did not
-/// read): out of line, so that the usual read-then-step `step` stays small enough to inline into
+/// read): evaluated here, out of line, so that the usual read-then-step `step` stays small enough to inline into
 /// fmi2DoStep.
 #[inline(never)]
-fn step_afresh(ctrl: &mut Controller, r: f64, y: f64) -> f64 {
-    ctrl.step(r, y)
+fn evaluate_afresh(ctrl: &Controller, r: f64, y: f64) -> Pending {
+    ctrl.evaluate(r, y)
+}
+
+/// Finite inputs whose command overflows: the native loop holds the valve at null; an FMU says so.
+#[cold]
+#[inline(never)]
+fn overflowed(r: f64, y: f64) -> ModelError {
+    ModelError::Numeric(format!("the controller's command overflows for r = {r:e} m, y = {y:e} m (valve held at null)"))
 }
 
 /// Out of line: keeps the per-step `step` small enough to inline into fmi2DoStep.
@@ -251,7 +266,9 @@ names and value references as in <code>EpaPlant</code>.</p>
 <code>lc·(u_pp/m_l + b_l)</code> when <code>|r − y| ≤ e_se</code> and <code>r − y ≤ 0</code>, else nothing. The command
 is limited to <code>±u_max</code>.</p>
 <p>At a communication point t<sub>k</sub>, reading <code>u</code> computes u(t<sub>k</sub>) from the inputs set at
-t<sub>k</sub> (reading again after changing an input recomputes it); <code>fmi2DoStep</code> commits that sample.</p>
+t<sub>k</sub> (reading again after changing an input recomputes it); <code>fmi2DoStep</code> commits that sample. Finite inputs whose command overflows (a non-finite
+<code>u_pp</code>) are an error, reported on that read or step; the native loop on the rig holds the valve at null
+instead.</p>
 "#;
 
 #[cfg(test)]
@@ -306,6 +323,27 @@ mod tests {
             // Same committed state: the next command agrees bit for bit.
             assert_eq!(fmu.ctrl.clone().step(0.1, y).to_bits(), native.clone().step(0.1, y).to_bits(), "k = {k}");
         }
+    }
+
+    /// Finite inputs whose command overflows: the native controller holds the valve (u = 0); the
+    /// FMU reports an error on the read of `u` and on a step without one, instead of a silent 0.
+    #[test]
+    fn an_overflowing_command_is_an_error_not_a_silent_hold() {
+        let info = EpaController::info();
+        let mut values = Values::from_table(&info.variables);
+        let mut fmu = EpaController::initialize(&mut values).unwrap();
+        let (r, y) = (0.0, 1e306);
+        assert_eq!(fmu.ctrl.clone().step(r, y), 0.0, "the native loop holds");
+        values.set_real(VR_R, r);
+        values.set_real(VR_Y, y);
+        let read = fmu.outputs(&mut values).unwrap_err().to_string();
+        assert!(read.contains("overflows") && read.contains("y = 1e306"), "{read}");
+        let step = fmu.step(&mut values).unwrap_err().to_string();
+        assert!(step.contains("overflows"), "{step}");
+        // A finite command with the same history is unaffected.
+        values.set_real(VR_Y, 0.001);
+        fmu.outputs(&mut values).unwrap();
+        fmu.step(&mut values).unwrap();
     }
 
     #[test]
