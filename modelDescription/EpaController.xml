@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="EpaController" guid="{b15f41c3-5bda-f3d2-c2b7-7adc407c2b13}" description="2-DOF pole-placement controller (RST) with dead-zone compensation (PP, NGIDZ, FFIDZ) for an electro-pneumatic positioning axis" version="0.1.0" generationTool="epa 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="EpaController" guid="{732c9ae9-0a46-b287-1bc9-2cff4690347a}" description="2-DOF pole-placement controller (RST) with dead-zone compensation (PP, NGIDZ, FFIDZ) for an electro-pneumatic positioning axis" version="0.1.0" generationTool="epa 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="EpaController" canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -187,19 +187,19 @@
     </Outputs>
     <InitialUnknowns>
       <Unknown index="3"/>
-      <Unknown index="24" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
-      <Unknown index="25" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
-      <Unknown index="26" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
-      <Unknown index="27" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
-      <Unknown index="28" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
-      <Unknown index="29" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
-      <Unknown index="30" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
-      <Unknown index="31" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
-      <Unknown index="32" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
-      <Unknown index="33" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
-      <Unknown index="34" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
-      <Unknown index="35" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
-      <Unknown index="36" dependencies="4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23"/>
+      <Unknown index="24" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
+      <Unknown index="25" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
+      <Unknown index="26" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
+      <Unknown index="27" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
+      <Unknown index="28" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
+      <Unknown index="29" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
+      <Unknown index="30" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
+      <Unknown index="31" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
+      <Unknown index="32" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
+      <Unknown index="33" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
+      <Unknown index="34" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
+      <Unknown index="35" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
+      <Unknown index="36" dependencies="4 5 6 7 8 9 10 11 12 17 19 20"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

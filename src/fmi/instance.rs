@@ -688,7 +688,9 @@ impl<M: FmuModel> Fmu for Instance<M> {
             self.core.start_time = start;
             self.core.stop_time = stop;
             self.log.debug(|| {
-                format!("setup: start {start} s, stop {stop:?}, tolerance {tolerance:?} (unused by a discrete block)")
+                let stop = stop.map_or("none".to_string(), |t| format!("{t} s"));
+                let tolerance = tolerance.map_or("none".to_string(), |t| format!("{t} (unused by a discrete block)"));
+                format!("setup: start {start} s, stop {stop}, tolerance {tolerance}")
             });
             Ok(())
         })();

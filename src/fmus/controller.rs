@@ -122,12 +122,14 @@ impl FmuModel for EpaController {
             )
             .range(Some(0.0), None),
         ]);
+        // F, G and H are the RST design: from the ARX part, Ts and the poles only.
+        let design_deps = Deps::Only([params::arx_and_ts_vrs(), vec![VR_ZETA, VR_WN]].concat());
         for i in 0..=NF_MAX {
             variables.push(Variable::calculated(
                 VR_F + i as u32,
                 format!("F[{i}]"),
                 None,
-                Deps::Parameters,
+                design_deps.clone(),
                 format!("Coefficient of q^-{i} in F(q) of F u = H r - G y (F[0] = 1; 0 beyond deg F = nb + nk - 1)"),
             ));
         }
@@ -136,7 +138,7 @@ impl FmuModel for EpaController {
                 VR_G + i as u32,
                 format!("G[{i}]"),
                 Some("V/m"),
-                Deps::Parameters,
+                design_deps.clone(),
                 format!("Coefficient of q^-{i} in G(q) of F u = H r - G y (0 beyond deg G = na - 1)"),
             ));
         }
@@ -144,7 +146,7 @@ impl FmuModel for EpaController {
             VR_H,
             "H",
             Some("V/m"),
-            Deps::Parameters,
+            design_deps.clone(),
             "Reference gain H = T(1)/B(1) of F u = H r - G y (unit static gain r -> y)",
         ));
         ModelInfo {
@@ -263,7 +265,8 @@ calculated parameter is read during initialisation) from the plant-model paramet
 names and value references as in <code>EpaPlant</code>.</p>
 <p><code>mode</code>: PP sends <code>u_pp</code>; NGIDZ sends the inverse dead-zone of <code>u_pp</code>; FFIDZ
 (default) adds <code>u_ff = lc·(u_pp/m_r + b_r)</code> when <code>|r − y| ≤ e_se</code> and <code>r − y &gt; 0</code>,
-<code>lc·(u_pp/m_l + b_l)</code> when <code>|r − y| ≤ e_se</code> and <code>r − y ≤ 0</code>, else nothing. The command
+<code>lc·(u_pp/m_l + b_l)</code> when <code>|r − y| ≤ e_se</code> and <code>r − y ≤ 0</code>, else nothing (DESIGN.md's
+DE = e &gt; 0: at r = y exactly it sends about lc·b_l, inside the dead zone, so the valve stays shut). The command
 is limited to <code>±u_max</code>.</p>
 <p>At a communication point t<sub>k</sub>, reading <code>u</code> computes u(t<sub>k</sub>) from the inputs set at
 t<sub>k</sub> (reading again after changing an input recomputes it); <code>fmi2DoStep</code> commits that sample. Finite inputs whose command overflows (a non-finite
@@ -344,6 +347,41 @@ mod tests {
         values.set_real(VR_Y, 0.001);
         fmu.outputs(&mut values).unwrap();
         fmu.step(&mut values).unwrap();
+    }
+
+    /// ModelStructure's dependencies of F, G and H, checked by perturbing each parameter: the
+    /// declared ones change the design, every other parameter leaves it as it was.
+    #[test]
+    fn the_design_depends_on_exactly_the_declared_parameters() {
+        use crate::fmi::{Causality, Value};
+        let info = EpaController::info();
+        let design_vrs: Vec<u32> =
+            (0..=NF_MAX as u32).map(|i| VR_F + i).chain((0..=NG_MAX as u32).map(|i| VR_G + i)).chain([VR_H]).collect();
+        let declared = match &info.variable(VR_H).unwrap().deps {
+            Deps::Only(list) => list.clone(),
+            other => panic!("H declares {other:?}"),
+        };
+        for v in info.variables.iter().filter(|v| design_vrs.contains(&v.vr)) {
+            assert_eq!(v.deps, Deps::Only(declared.clone()), "{}", v.name);
+        }
+        let design = |values: &mut Values| {
+            EpaController::initialize(values).unwrap_or_else(|e| panic!("{e}"));
+            design_vrs.iter().map(|&vr| values.real(vr).to_bits()).collect::<Vec<_>>()
+        };
+        let mut nominal = Values::from_table(&info.variables);
+        let base = design(&mut nominal);
+        for v in info.variables.iter().filter(|v| v.causality == Causality::Parameter) {
+            let mut values = Values::from_table(&info.variables);
+            match values.get(v.vr).unwrap() {
+                // 0 → a small coefficient (a higher order), else a 5 % change that keeps it valid
+                Value::Real(x) => values.set_real(v.vr, if x == 0.0 { 1e-3 } else { x * 0.95 }),
+                Value::Integer(i) if v.name == "mode" => values.put(v.vr, Value::Integer(if i == 1 { 2 } else { 1 })),
+                Value::Integer(i) => values.put(v.vr, Value::Integer(i + 1)),
+                other => panic!("{}: {other:?}", v.name),
+            }
+            let changed = design(&mut values) != base;
+            assert_eq!(changed, declared.contains(&v.vr), "{}: design changed = {changed}", v.name);
+        }
     }
 
     #[test]

@@ -20,6 +20,14 @@ pub const VR_M_L: u32 = 33;
 pub const VR_M_R: u32 = 34;
 pub const VR_TS: u32 = 36;
 
+/// The value references of the ARX part and the sample period: what a design from the model
+/// depends on (the dead zone only shapes the command afterwards).
+pub fn arx_and_ts_vrs() -> Vec<u32> {
+    let a = (0..NA_MAX as u32).map(|i| VR_A + i);
+    let b = (0..NB_MAX as u32).map(|i| VR_B + i);
+    a.chain(b).chain([VR_NK, VR_TS]).collect()
+}
+
 /// The parameter variables of a Hammerstein model, with start values from `model` and `ts`.
 pub fn model_variables(model: &Hammerstein, ts: f64) -> Vec<Variable> {
     let mut v = Vec::new();
