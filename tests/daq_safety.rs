@@ -123,3 +123,23 @@ fn profiles_hold_each_breakpoint_until_the_next() {
     assert!(Profile::parse_steps("0.25").unwrap_err().to_string().contains("no `@`"));
     assert!(Profile::parse_steps("nan@0").unwrap_err().to_string().contains("not finite"));
 }
+
+/// A NaN limit would switch its check off silently (every comparison with NaN is false): the
+/// settings are refused by name instead; 0 still switches the stuck-sensor check off.
+#[test]
+fn safety_settings_that_would_disable_a_check_are_refused() {
+    assert!(SafetyConfig::default().check().is_ok());
+    assert!(SafetyConfig { stuck_time: 0.0, ..SafetyConfig::default() }.check().is_ok());
+    let bad = [
+        (SafetyConfig { stuck_time: f64::NAN, ..SafetyConfig::default() }, "stuck-sensor time"),
+        (SafetyConfig { stuck_time: -1.0, ..SafetyConfig::default() }, "stuck-sensor time"),
+        (SafetyConfig { stuck_u: f64::NAN, ..SafetyConfig::default() }, "stuck-sensor command"),
+        (SafetyConfig { stroke: (0.0, f64::NAN), ..SafetyConfig::default() }, "stroke"),
+        (SafetyConfig { u_max: f64::NAN, ..SafetyConfig::default() }, "u_max"),
+        (SafetyConfig { slew: f64::NAN, ..SafetyConfig::default() }, "slew"),
+    ];
+    for (cfg, name) in bad {
+        let e = cfg.check().unwrap_err();
+        assert!(e.contains(name), "{e}");
+    }
+}

@@ -117,6 +117,7 @@ pub fn run(
     if !(ts.is_finite() && ts > 0.0) {
         return Err(DaqError::Input(format!("sample period {ts} s must be positive")));
     }
+    cfg.safety.check().map_err(|e| DaqError::Input(format!("safety settings: {e}")))?;
     let s0 = backend.start(ts)?;
     let host_us = super::protocol::period_to_us(ts);
     if s0.period_us != 0 && s0.period_us != host_us {

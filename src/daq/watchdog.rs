@@ -45,6 +45,35 @@ impl Default for SafetyConfig {
     }
 }
 
+impl SafetyConfig {
+    /// Every limit a number the checks can compare with: a NaN would switch its check off
+    /// silently (every comparison with it is false), so it is refused by name instead.
+    pub fn check(&self) -> Result<(), String> {
+        let (lo, hi) = self.stroke;
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(format!("stroke [{lo}, {hi}] m must be a finite range"));
+        }
+        let at_least_zero = [
+            ("stroke margin", self.stroke_margin),
+            ("stuck-sensor time", self.stuck_time),
+            ("stuck-sensor command", self.stuck_u),
+            ("stuck-sensor tolerance", self.stuck_tol),
+        ];
+        for (name, v) in at_least_zero {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{name} must be a finite number ≥ 0 (got {v})"));
+            }
+        }
+        if !(self.u_max.is_finite() && self.u_max > 0.0) {
+            return Err(format!("command limit u_max must be positive (got {})", self.u_max));
+        }
+        if self.slew.is_nan() || self.slew <= 0.0 {
+            return Err(format!("slew limit must be positive or infinite (got {})", self.slew));
+        }
+        Ok(())
+    }
+}
+
 /// Why the valve went to null.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Fault {
