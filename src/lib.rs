@@ -11,6 +11,7 @@ pub mod diagnose;
 pub mod experiment;
 pub mod fmi;
 pub mod fmus;
+pub mod fsio;
 pub mod ident;
 pub mod model;
 pub mod plot;

@@ -172,8 +172,15 @@ impl Recording {
     }
 
     /// Write as CSV: `time,[r,]u,y` then the extra columns. Full precision (round-trips exactly).
+    /// Whole or not at all ([`crate::fsio`]); an error names the file.
     pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
-        let mut w = csv::Writer::from_path(path)?;
+        let mut file = crate::fsio::AtomicFile::create(path)?;
+        self.write_csv_to(&mut file)?;
+        file.commit()
+    }
+
+    fn write_csv_to(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
+        let mut w = csv::Writer::from_writer(out);
         let mut header = vec!["time".to_string()];
         if self.r.is_some() {
             header.push("r".into());

@@ -139,8 +139,9 @@ fn epa_design_end_to_end() {
     let out = epa(&["design", "--model", m, "--out", c]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("not coprime"));
-    // Unwritable output: failure, exit 1.
+    // An output in a directory that does not exist: a usage error, found before the design runs.
     ModelFile::new(&model(), 0.01).save(&mpath).unwrap();
     let out = epa(&["design", "--model", m, "--out", dir.path().join("no/such/dir/c.json").to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("does not exist"));
 }

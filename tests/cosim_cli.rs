@@ -159,3 +159,24 @@ fn named_instances_of_one_fmu() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("algebraic loop"), "{}", stderr(&o));
 }
+
+/// A run that fails halfway (here at its first step) leaves an existing output file as it was:
+/// the CSV goes to a temporary file that only replaces the output once the run is complete.
+#[test]
+fn a_failed_run_leaves_the_existing_output_as_it_was() {
+    let d = tempfile::tempdir().unwrap();
+    c_fmu::build_pair(d.path()).unwrap();
+    let ok = epa(&loop_args(&["--stop", "1", "--out", "loop.csv"]), d.path());
+    assert_eq!(ok.status.code(), Some(0), "{}", stderr(&ok));
+    let before = std::fs::read(d.path().join("loop.csv")).unwrap();
+    assert!(before.len() > 1000);
+    let failed = epa(&loop_args(&["--step", "0.015", "--stop", "1", "--out", "loop.csv"]), d.path());
+    assert_eq!(failed.status.code(), Some(1), "{}", stderr(&failed));
+    assert_eq!(std::fs::read(d.path().join("loop.csv")).unwrap(), before, "the earlier output is intact");
+    let left: Vec<_> = std::fs::read_dir(d.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "temporary files left: {left:?}");
+}

@@ -239,6 +239,10 @@ fn usage_errors_exit_2() {
         (vec!["--native", m, "--steps", "0.9@0", "--out", o], "outside the stroke"),
         (vec!["--native", m, "--steps", "0.25@0", "--period", "0.001", "--out", o], "sampled at Ts = 0.01"),
         (vec!["--native", m, "--out", o], "--profile"),
+        (vec!["--native", m, "--steps", "0.25@0", "--stuck-time", "NaN", "--out", o], "--stuck-time"),
+        (vec!["--native", m, "--steps", "0.25@0", "--stuck-time", "-1", "--out", o], "--stuck-time"),
+        (vec!["--native", m, "--steps", "0.25@0", "--stuck-u", "NaN", "--out", o], "--stuck-u"),
+        (vec!["--native", m, "--steps", "0.25@0", "--out", dir.path().to_str().unwrap()], "is a directory"),
     ] {
         let r = daq(&args);
         assert_eq!(r.status.code(), Some(2), "{args:?}: {}", stderr(&r));

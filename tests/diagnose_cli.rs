@@ -361,6 +361,37 @@ fn bad_input_exits_with_code_2_and_names_the_problem() {
     let still_p = dir.path().join("still.csv");
     std::fs::write(&still_p, still + "\n").unwrap();
     check(args(&m, &still_p), "hardly moves");
+    // Columns in other units: u in mV, y in mm.
+    let scaled = |col: usize, factor: f64, name: &str| {
+        let lines: Vec<String> = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| {
+                if i == 0 {
+                    return l.to_string();
+                }
+                let mut cells: Vec<String> = l.split(',').map(String::from).collect();
+                cells[col] = (cells[col].parse::<f64>().unwrap() * factor).to_string();
+                cells.join(",")
+            })
+            .collect();
+        let p = dir.path().join(name);
+        std::fs::write(&p, lines.join("\n") + "\n").unwrap();
+        p
+    };
+    assert!(text.starts_with("time,r,u,y"));
+    check(args(&m, &scaled(2, 1000.0, "mv.csv")), "is it in mV?");
+    check(args(&m, &scaled(3, 1000.0, "mm.csv")), "is it in mm?");
+    // A model whose prediction of the recording overflows.
+    let mut huge = ModelFile::load(&m).unwrap();
+    huge.arx.b = vec![1e308];
+    let huge_p = dir.path().join("huge.json");
+    huge.save(&huge_p).unwrap();
+    check(args(&huge_p, &c), "prediction of this recording is not finite");
+    // Horizons in the wrong order.
+    let mut a = args(&m, &c);
+    a.extend(["--short-horizon", "0.5", "--horizon", "0.1"].map(String::from));
+    check(a, "longer than --horizon");
     // An unknown candidate, a missing file.
     let mut a = args(&m, &c);
     a.extend(["--candidates".to_string(), "warp_drive".to_string()]);

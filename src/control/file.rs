@@ -107,7 +107,7 @@ impl ControllerFile {
     }
 
     pub fn save(&self, path: &Path) -> Result<(), ControlError> {
-        std::fs::write(path, self.to_json() + "\n").map_err(|e| ControlError::Io(format!("{}: {e}", path.display())))
+        crate::fsio::write(path, self.to_json() + "\n").map_err(|e| ControlError::Io(e.to_string()))
     }
 }
 

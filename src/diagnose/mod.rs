@@ -201,6 +201,13 @@ pub fn diagnose(
     let e_short = res(&pred(&gm, k_short));
     let e_long = res(&pred(&gm, k_long));
     let e_one = res(&pred(&gm, 1));
+    if e_short.iter().chain(&e_long).any(|v| !v.is_finite()) {
+        return Err(DiagnoseError::Input(format!(
+            "the model's {:.2} s-ahead prediction of this recording is not finite: its coefficients, or the \
+             recording's u for it, are far out of range",
+            k_long as f64 * ts
+        )));
+    }
     let ud: Vec<f64> = u.iter().map(|&v| given.base.deadzone.apply(v)).collect();
     let labels = locate::labels(y, ts, noise);
     let regs = locate::regimes(&labels, u, y, ts);
@@ -360,12 +367,32 @@ pub fn diagnose(
 }
 
 /// Input checks beyond the recording's own validation: sampling agrees with the model.
+/// Largest |u| a recording may hold, V: a proportional valve takes ±10 V (or 4–20 mA).
+const PLAUSIBLE_U_V: f64 = 100.0;
+/// Largest |y| a recording may hold, m.
+const PLAUSIBLE_Y_M: f64 = 100.0;
+
 fn check_input(model: &ModelFile, rec: &Recording) -> Result<f64, DiagnoseError> {
     if rec.len() < crate::recording::MIN_SAMPLES {
         return Err(DiagnoseError::Input(format!("recording too short: {} samples", rec.len())));
     }
     if let Some((i, _)) = rec.u.iter().chain(&rec.y).enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(DiagnoseError::Input(format!("recording has a non-finite value (sample {})", i % rec.len())));
+    }
+    // Beyond these a column is in other units or garbage: every physical reading of a finding
+    // (N, mm of travel, V) would be off by the factor.
+    let peak = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if peak(&rec.u) > PLAUSIBLE_U_V {
+        return Err(DiagnoseError::Input(format!(
+            "u reaches {:e} V, beyond any valve command (±{PLAUSIBLE_U_V} V): is it in mV? The diagnosis reads V",
+            peak(&rec.u)
+        )));
+    }
+    if peak(&rec.y) > PLAUSIBLE_Y_M {
+        return Err(DiagnoseError::Input(format!(
+            "y reaches {:e} m, beyond any cylinder's stroke (±{PLAUSIBLE_Y_M} m): is it in mm? The diagnosis reads m",
+            peak(&rec.y)
+        )));
     }
     let ts = rec.ts();
     if ((ts - model.ts) / model.ts).abs() > 0.01 {
@@ -499,8 +526,8 @@ pub fn write_outputs(out: &Outcome, dir: &std::path::Path) -> anyhow::Result<Dia
     let mut d = out.diagnosis.clone();
     d.augmented_model = name.into();
     let json = serde_json::to_string_pretty(&d)?;
-    std::fs::write(dir.join("diagnosis.json"), json + "\n")?;
+    crate::fsio::write(&dir.join("diagnosis.json"), json + "\n")?;
     let html = report::html(&d, &out.series)?;
-    std::fs::write(dir.join("report.html"), html)?;
+    crate::fsio::write(&dir.join("report.html"), html)?;
     Ok(d)
 }

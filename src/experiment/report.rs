@@ -140,13 +140,13 @@ pub fn write(res: &ExperimentResult, dir: &Path) -> anyhow::Result<Vec<String>> 
     let mut put = |name: &str| files.push(dir.join(name).display().to_string());
 
     let summary = serde_json::to_string_pretty(&res.summary())?;
-    std::fs::write(dir.join("summary.json"), summary + "\n")?;
+    crate::fsio::write(&dir.join("summary.json"), summary + "\n")?;
     put("summary.json");
     res.model.save(&dir.join("model.json"))?;
     put("model.json");
     res.ident_recording.write_csv(&dir.join("identification.csv"))?;
     put("identification.csv");
-    std::fs::write(dir.join("tables.txt"), tables(res))?;
+    crate::fsio::write(&dir.join("tables.txt"), tables(res))?;
     put("tables.txt");
     for run in res.comparison.iter().chain(&res.sweep) {
         let name = trace_name(run);

@@ -180,9 +180,12 @@ fn sample_period(time: &[f64]) -> f64 {
 
 fn validate(cfg: &IdentConfig) -> Result<(), IdentError> {
     let cerr = |m: String| Err(IdentError::Config(m));
-    if cfg.na < 1 || cfg.nb < 1 || cfg.nk < 1 || cfg.na > 16 || cfg.nb > 16 {
+    use crate::model::{MAX_DELAY, MAX_ORDER};
+    let orders = (1..=MAX_ORDER).contains(&cfg.na) && (1..=MAX_ORDER).contains(&cfg.nb);
+    if !orders || !(1..=MAX_DELAY).contains(&cfg.nk) {
         return cerr(format!(
-            "orders must satisfy 1 ≤ na ≤ 16, 1 ≤ nb ≤ 16, nk ≥ 1 (got na = {}, nb = {}, nk = {})",
+            "orders must satisfy 1 ≤ na ≤ {MAX_ORDER}, 1 ≤ nb ≤ {MAX_ORDER}, 1 ≤ nk ≤ {MAX_DELAY} (got na = {}, nb = {}, \
+             nk = {})",
             cfg.na, cfg.nb, cfg.nk
         ));
     }
@@ -254,6 +257,16 @@ pub fn identify_signals(u: &[f64], y: &[f64], ts: f64, cfg: &IdentConfig) -> Res
     let min_rows = (20 * (cfg.na + cfg.nb)).max(200);
     if n < first + min_rows {
         return data(format!("too short for identification: {n} samples, at least {} needed", first + min_rows));
+    }
+    let cost_k = match cfg.cost {
+        PredictionCost::KStep(k) => k,
+        PredictionCost::OneStep => 1,
+    };
+    if cfg.k_step_horizon >= n || cost_k >= n {
+        return Err(IdentError::Config(format!(
+            "a prediction horizon of {} samples is not shorter than the recording ({n} samples)",
+            cfg.k_step_horizon.max(cost_k)
+        )));
     }
     let (umin, umax) = u.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
     if umax - umin <= 1e-9 * umax.abs().max(umin.abs()).max(1.0) {

@@ -20,6 +20,11 @@ pub enum Boundary {
     Reflect,
 }
 
+/// Largest swarm [`PsoConfig`] accepts.
+pub const MAX_PARTICLES: usize = 100_000;
+/// Most iterations [`PsoConfig`] accepts.
+pub const MAX_ITERATIONS: usize = 1_000_000;
+
 /// PSO settings. Defaults: 30 particles × 100 iterations, w = 0.7298, c1 = c2 = 1.49618 (Clerc and
 /// Kennedy's constriction coefficients, a well-tested standard), velocity limited to 20 % of each
 /// range, reflecting walls.
@@ -84,6 +89,13 @@ impl PsoConfig {
         }
         if self.particles < 2 {
             return Err(IdentError::Config(format!("PSO needs at least 2 particles (got {})", self.particles)));
+        }
+        // A swarm or a run this large is a typo, not a search: refuse it before allocating it.
+        if self.particles > MAX_PARTICLES || self.iterations > MAX_ITERATIONS {
+            return Err(IdentError::Config(format!(
+                "PSO size {} particles × {} iterations exceeds {MAX_PARTICLES} × {MAX_ITERATIONS}",
+                self.particles, self.iterations
+            )));
         }
         let coef = [("inertia w", self.inertia), ("c1", self.c1), ("c2", self.c2)];
         for (name, v) in coef {

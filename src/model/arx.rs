@@ -6,6 +6,12 @@ use serde::{Deserialize, Serialize};
 
 use super::ModelError;
 
+/// Largest na and nb a model may have: far above what a valve–cylinder needs (3–5), low enough
+/// that a design or a diagnosis stays quick.
+pub const MAX_ORDER: usize = 16;
+/// Largest input delay nk in samples (1 s at Ts = 10 ms): a longer one is no positioning loop's.
+pub const MAX_DELAY: usize = 100;
+
 /// ARX coefficients. `a[i-1]` is `a_i`, `b[j-1]` is `b_j` (MATLAB indexing shifted to 0-based).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Arx {
@@ -33,6 +39,16 @@ impl Arx {
     pub fn validate(&self) -> Result<(), ModelError> {
         if self.nk < 1 {
             return Err(ModelError::Invalid("ARX delay nk must be at least 1 sample".into()));
+        }
+        if self.nk > MAX_DELAY {
+            return Err(ModelError::Invalid(format!("ARX delay nk = {} exceeds {MAX_DELAY} samples", self.nk)));
+        }
+        if self.a.len() > MAX_ORDER || self.b.len() > MAX_ORDER {
+            return Err(ModelError::Invalid(format!(
+                "ARX orders na = {}, nb = {} exceed {MAX_ORDER}",
+                self.a.len(),
+                self.b.len()
+            )));
         }
         if self.b.is_empty() {
             return Err(ModelError::Invalid("ARX numerator B has no coefficient (nb = 0)".into()));

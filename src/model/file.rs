@@ -120,7 +120,7 @@ impl ModelFile {
     }
 
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
-        std::fs::write(path, self.to_json() + "\n").map_err(|e| ModelError::Io(format!("{}: {e}", path.display())))
+        crate::fsio::write(path, self.to_json() + "\n").map_err(|e| ModelError::Io(e.to_string()))
     }
 }
 

@@ -44,8 +44,9 @@ impl Hammerstein {
     /// The operating point is `y[0]` (see module docs).
     pub fn predict(&self, u: &[f64], y: &[f64], k: usize) -> Vec<f64> {
         assert_eq!(u.len(), y.len(), "predict: u and y must have the same length");
-        let k = k.max(1);
         let n = y.len();
+        // A horizon of the whole record already copies every sample: longer ones change nothing.
+        let k = k.clamp(1, n.max(1));
         let na = self.arx.na();
         let mem = self.arx.input_memory();
         let start = na.max(mem) + k - 1;

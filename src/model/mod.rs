@@ -11,7 +11,7 @@ mod plant;
 
 use std::path::Path;
 
-pub use arx::Arx;
+pub use arx::{Arx, MAX_DELAY, MAX_ORDER};
 pub use deadzone::DeadZone;
 pub use file::{FitFigures, ModelFile, MODEL_FORMAT, MODEL_VERSION};
 pub use hammerstein::{Hammerstein, HammersteinSim};

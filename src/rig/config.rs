@@ -17,6 +17,10 @@ pub const R_AIR: f64 = 287.05;
 /// Standard gravity, m/s² (guide friction of the load).
 pub const G_N: f64 = 9.806_65;
 
+/// Most internal steps per sample: 10 000 (the default is 50) is already far finer than the
+/// pressure modes need; more only makes a run take hours.
+const MAX_INTERNAL_STEPS: f64 = 10_000.0;
+
 /// Physical parameters of the virtual rig. `Default` is the documented nominal rig.
 /// Unknown fields are rejected so that a typo in a TOML/JSON file is an error, not a silent default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -358,6 +362,13 @@ impl RigConfig {
             return Err(E::config("restitution", self.restitution, "must lie in [0, 1)"));
         }
         let n = self.ts / self.dt_internal_s;
+        if n > MAX_INTERNAL_STEPS {
+            return Err(E::config(
+                "dt_internal_s",
+                self.dt_internal_s,
+                format!("splits ts = {} into more than {MAX_INTERNAL_STEPS} internal steps", self.ts),
+            ));
+        }
         if n < 1.0 - 1e-9 || (n - n.round()).abs() > 1e-6 * n.max(1.0) {
             return Err(E::config(
                 "dt_internal_s",

@@ -39,3 +39,14 @@ impl fmt::Display for CliError {
 }
 
 pub type CliResult = Result<(), CliError>;
+
+/// An output file that cannot be written (a directory, a missing directory) is a usage error,
+/// found before any work is done.
+pub fn output_file(flag: &str, path: &std::path::Path) -> CliResult {
+    epa::fsio::check_output_file(path).map_err(|e| CliError::input(anyhow::anyhow!("{flag} {e}")))
+}
+
+/// An output directory that is (inside) an existing file is a usage error, found before any work.
+pub fn output_dir(path: &std::path::Path) -> CliResult {
+    epa::fsio::check_output_dir(path).map_err(|e| CliError::input(anyhow::anyhow!("--out {e}")))
+}

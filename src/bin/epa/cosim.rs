@@ -31,7 +31,7 @@ Examples:
       --input EpaController.r=step:0.1@0.5 --stop 3 --out loop.csv";
 
 #[derive(clap::Args)]
-#[command(after_help = AFTER_HELP)]
+#[command(after_help = AFTER_HELP, allow_negative_numbers = true)]
 pub struct Args {
     /// The controller + plant loop: EpaController.fmu and EpaPlant.fmu from --fmu-dir,
     /// EpaPlant.y=EpaController.y, EpaController.u=EpaPlant.u, EpaController.r=step:0.1@0.5,
@@ -120,6 +120,9 @@ fn parse_fmu_arg(s: &str) -> (Option<String>, PathBuf) {
 }
 
 pub fn run(args: Args) -> CliResult {
+    if let Some(out) = &args.out {
+        crate::cli::output_file("--out", out)?;
+    }
     let scheme: Scheme = args.scheme.parse().map_err(input_err)?;
     if args.json && args.out.is_none() {
         return Err(input_err("--json prints the summary on standard output: give --out FILE for the CSV".into()));
@@ -207,13 +210,15 @@ pub fn run(args: Args) -> CliResult {
 
     let summary = match &args.out {
         Some(path) => {
-            let file = std::fs::File::create(path)
-                .map_err(|e| CliError::input(anyhow!("{}: cannot create output: {e}", path.display())))?;
-            let mut w = BufWriter::new(file);
-            master.run_csv(&mut w).map_err(|e| match e {
+            // Whole or not at all: a run that fails halfway leaves an existing file as it was.
+            let mut file = epa::fsio::AtomicFile::create(path)
+                .map_err(|e| CliError::input(anyhow!("cannot create the output: {e}")))?;
+            let summary = master.run_csv(&mut file).map_err(|e| match e {
                 CosimError::Output { cause, .. } => CliError::failure(CosimError::Output { path: path.clone(), cause }),
                 other => cosim_err(other),
-            })?
+            })?;
+            file.commit().map_err(|e| CliError::failure(anyhow!("cannot write the output: {e}")))?;
+            summary
         }
         None => {
             let stdout = std::io::stdout();

@@ -48,7 +48,7 @@ Examples:
       --steps 0.25@0,0.35@1,0.30@3 --period 0.01 --realtime --out rec.csv";
 
 #[derive(clap::Args)]
-#[command(after_help = DAQ_HELP)]
+#[command(after_help = DAQ_HELP, allow_negative_numbers = true)]
 pub struct Args {
     /// The controller FMU (FMI 2.0 CS; inputs r, y in m, output u in V).
     #[arg(long, value_name = "FILE", default_value = "target/fmu/EpaController.fmu")]
@@ -161,7 +161,7 @@ lockstep the answer to command s is s + 1):
 Example: epa rig-server --listen 127.0.0.1:5555 --fault late@500:25 --once";
 
 #[derive(clap::Args)]
-#[command(after_help = SERVER_HELP)]
+#[command(after_help = SERVER_HELP, allow_negative_numbers = true)]
 pub struct ServerArgs {
     /// Address to listen on, e.g. 127.0.0.1:5555 (port 0: any free port).
     #[arg(long, value_name = "ADDR")]
@@ -275,6 +275,7 @@ fn build_controller(args: &Args) -> Result<(Box<dyn LoopController>, Option<f64>
 }
 
 pub fn run(args: Args) -> CliResult {
+    crate::cli::output_file("--out", &args.out)?;
     let profile = match (&args.profile, &args.steps) {
         (Some(p), _) => Profile::read_file(p),
         (None, Some(s)) => Profile::parse_steps(s),
@@ -299,6 +300,13 @@ pub fn run(args: Args) -> CliResult {
     }
     if !(args.u_max.is_finite() && args.u_max > 0.0) {
         return Err(CliError::input(anyhow!("--u-max must be positive (got {})", args.u_max)));
+    }
+    for (name, v) in [("--stuck-time", args.stuck_time), ("--stuck-u", args.stuck_u)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(CliError::input(anyhow!(
+                "{name} must be a number ≥ 0 (got {v}; --stuck-time 0 switches the check off)"
+            )));
+        }
     }
     let slew = args.slew.unwrap_or(f64::INFINITY);
     if slew.is_nan() || slew <= 0.0 {
@@ -336,7 +344,7 @@ pub fn run(args: Args) -> CliResult {
         stroke,
         u_max: args.u_max,
         slew,
-        stuck_time: args.stuck_time.max(0.0),
+        stuck_time: args.stuck_time,
         stuck_u: args.stuck_u,
         ..SafetyConfig::default()
     };
@@ -352,8 +360,8 @@ pub fn run(args: Args) -> CliResult {
     let sidecar = daq::timing_path(&args.out);
     let mut doc = serde_json::to_value(&report).map_err(CliError::failure)?;
     doc["recording"] = serde_json::Value::String(args.out.display().to_string());
-    std::fs::write(&sidecar, serde_json::to_string_pretty(&doc).map_err(CliError::failure)? + "\n")
-        .map_err(|e| CliError::failure(anyhow!("{}: cannot write: {e}", sidecar.display())))?;
+    epa::fsio::write(&sidecar, serde_json::to_string_pretty(&doc).map_err(CliError::failure)? + "\n")
+        .map_err(|e| CliError::failure(anyhow!("cannot write the timing file: {e}")))?;
 
     if args.json {
         println!("{}", serde_json::to_string_pretty(&doc).map_err(CliError::failure)?);
@@ -398,6 +406,9 @@ fn print_summary(r: &RunReport, out: &std::path::Path, sidecar: &std::path::Path
 }
 
 pub fn serve(args: ServerArgs) -> CliResult {
+    if let Some(p) = &args.log_commands {
+        crate::cli::output_file("--log-commands", p)?;
+    }
     let listen: SocketAddr = args
         .listen
         .parse()

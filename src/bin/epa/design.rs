@@ -9,6 +9,7 @@ use epa::model::ModelFile;
 use crate::cli::{CliError, CliResult};
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// The Hammerstein model (model.json, from `epa identify`).
     #[arg(long)]
@@ -41,6 +42,7 @@ fn parse_mode(s: &str) -> Result<Mode, String> {
 }
 
 pub fn run(args: Args) -> CliResult {
+    crate::cli::output_file("--out", &args.out)?;
     let mf = ModelFile::load(&args.model).map_err(CliError::input)?;
     let mut spec = ControllerSpec::default();
     if let Some(v) = args.zeta {

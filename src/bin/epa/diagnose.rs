@@ -13,6 +13,7 @@ use epa::recording::Recording;
 use crate::cli::{CliError, CliResult};
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// Model file (model.json, as written by `epa identify`).
     #[arg(long)]
@@ -48,12 +49,20 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> CliResult {
+    crate::cli::output_dir(&a.out)?;
     let model = ModelFile::load(&a.model).map_err(CliError::input)?;
     let rec = Recording::read_csv(&a.recording).map_err(CliError::input)?;
     for (name, v) in [("--short-horizon", a.short_horizon), ("--horizon", a.horizon)] {
         if !(v.is_finite() && v > 0.0) {
             return Err(CliError::input(anyhow!("{name} must be a positive number of seconds (got {v})")));
         }
+    }
+    if a.short_horizon > a.horizon {
+        return Err(CliError::input(anyhow!(
+            "--short-horizon {} s is longer than --horizon {} s (the localisation's horizon is the shorter one)",
+            a.short_horizon,
+            a.horizon
+        )));
     }
     if let Some(p) = a.supply_pressure {
         if !(p.is_finite() && p > 0.0) {
@@ -62,7 +71,7 @@ pub fn run(a: Args) -> CliResult {
     }
     let opts = Options {
         short_horizon_s: a.short_horizon,
-        long_horizon_s: a.horizon.max(a.short_horizon),
+        long_horizon_s: a.horizon,
         candidates: a.candidates.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
         seed: a.seed,
         supply_pressure_pa: a.supply_pressure,

@@ -9,6 +9,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use crate::cli::{CliError, CliResult};
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// Folder for summary.json, model.json, traces (CSV) and plots (PNG).
     #[arg(long, default_value = "out/experiment")]
@@ -25,6 +26,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> CliResult {
+    crate::cli::output_dir(&args.out)?;
     let mut cfg = ExperimentConfig { seed: args.seed, ..ExperimentConfig::default() };
     if let Some(load) = args.load {
         if !(load.is_finite() && load >= 0.0) {

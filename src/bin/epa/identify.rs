@@ -9,6 +9,7 @@ use epa::recording::Recording;
 use crate::cli::{CliError, CliResult};
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// Recording CSV (time,[r,]u,y).
     #[arg(long)]
@@ -61,6 +62,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> CliResult {
+    crate::cli::output_file("--out", &a.out)?;
     let rec = Recording::read_csv(&a.recording).map_err(CliError::input)?;
     let mut cfg = IdentConfig {
         na: a.na,

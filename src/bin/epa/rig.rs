@@ -22,6 +22,7 @@ enum Kind {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// Output CSV (time,r,u,y).
     #[arg(long)]
@@ -67,6 +68,9 @@ pub struct Args {
     #[arg(long, default_value = "0.15@0,0.25@1,0.2@4,0.35@7,0.1@10,0.3@14,0.25@18")]
     steps: String,
 }
+
+/// Longest run, s (warm-up included): a day of samples fits in memory; a typo of 1e12 s does not.
+const MAX_RECORD_S: f64 = 86_400.0;
 
 /// `--steps random`: step sizes (m) and hold (s) of the diagnosis proofs' reference.
 const RANDOM_STEP_SIZES_M: (f64, f64) = (0.03, 0.12);
@@ -146,6 +150,7 @@ fn same_period(path: &std::path::Path, ts: f64, rig_ts: f64, what: &str) -> Resu
 }
 
 pub fn run(args: Args) -> CliResult {
+    crate::cli::output_file("--out", &args.out)?;
     let mut cfg = match &args.config {
         None => RigConfig::default(),
         Some(p) => {
@@ -163,11 +168,24 @@ pub fn run(args: Args) -> CliResult {
         cfg.load_kg = load;
     }
     let mut effects = Effects::none();
+    let mut named: Vec<&str> = Vec::new();
     for e in &args.effects {
+        let name = e.split_once('=').map_or(e.as_str(), |(n, _)| n).trim();
+        if named.contains(&name) {
+            return Err(input(anyhow::anyhow!("--effect {name} is given twice")));
+        }
+        named.push(name);
         effects.parse_assignment(e).map_err(input)?;
     }
     if !(args.duration.is_finite() && args.duration > 0.0) {
         return Err(input(anyhow::anyhow!("--duration must be positive (got {})", args.duration)));
+    }
+    if args.duration + args.warmup.max(0.0) > MAX_RECORD_S {
+        return Err(input(anyhow::anyhow!(
+            "--duration {} s (with --warmup {} s) exceeds the rig's limit of {MAX_RECORD_S} s (a day) per run",
+            args.duration,
+            args.warmup
+        )));
     }
     let n = (args.duration / cfg.ts).round() as usize;
     if n == 0 {
@@ -178,6 +196,11 @@ pub fn run(args: Args) -> CliResult {
         Kind::Ident => {
             if args.warmup != 0.0 {
                 return Err(input(anyhow::anyhow!("--warmup is for --kind steps")));
+            }
+            if args.model.is_some() || args.controller.is_some() {
+                return Err(input(anyhow::anyhow!(
+                    "--model and --controller are for --kind steps (an identification run has its own position hold)"
+                )));
             }
             let hold = PositionHold { u_max: cfg.u_max, y_ref: 0.5 * cfg.stroke_m, ..PositionHold::default() };
             rig.set_position(hold.y_ref).map_err(input)?;
@@ -210,9 +233,7 @@ pub fn run(args: Args) -> CliResult {
             rec
         }
     };
-    rec.write_csv(&args.out)
-        .with_context(|| format!("cannot write {}", args.out.display()))
-        .map_err(CliError::failure)?;
+    rec.write_csv(&args.out).context("cannot write the recording").map_err(CliError::failure)?;
     let active = effects.active();
     println!(
         "Recorded {} samples ({} s) from the virtual rig at {} kg{} to {}",

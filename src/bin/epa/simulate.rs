@@ -10,6 +10,7 @@ use epa::recording::Recording;
 use crate::cli::{CliError, CliResult};
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// Model file (model.json).
     #[arg(long)]
@@ -29,10 +30,22 @@ pub struct Args {
 const TS_TOLERANCE: f64 = 1e-3;
 
 pub fn run(a: Args) -> CliResult {
+    crate::cli::output_file("--out", &a.out)?;
+    if same_file(&a.out, &a.recording) {
+        return Err(CliError::input(anyhow!("--out {} is the recording itself: give another file", a.out.display())));
+    }
     let mf = ModelFile::load(&a.model).map_err(CliError::input)?;
     let rec = Recording::read_csv(&a.recording).map_err(CliError::input)?;
-    if a.horizon == Some(0) {
-        return Err(CliError::input(anyhow!("--horizon must be at least 1 sample")));
+    match a.horizon {
+        Some(0) => return Err(CliError::input(anyhow!("--horizon must be at least 1 sample"))),
+        // A horizon as long as the recording predicts nothing: every sample would be copied.
+        Some(k) if k >= rec.len() => {
+            return Err(CliError::input(anyhow!(
+                "--horizon {k} samples is not shorter than the recording ({} samples)",
+                rec.len()
+            )))
+        }
+        _ => {}
     }
     let ts = rec.ts();
     if ((ts - mf.ts) / mf.ts).abs() > TS_TOLERANCE {
@@ -57,15 +70,24 @@ pub fn run(a: Args) -> CliResult {
         }
         .map_err(|e| CliError::input(anyhow!("{}: {e}", a.model.display())))?
     };
-    write_time_y(&a.out, &rec.time, &y).map_err(|e| CliError::failure(anyhow!("{}: {e}", a.out.display())))
+    write_time_y(&a.out, &rec.time, &y).map_err(|e| CliError::failure(anyhow!("cannot write: {e}")))
 }
 
-fn write_time_y(path: &Path, time: &[f64], y: &[f64]) -> Result<(), csv::Error> {
-    let mut w = csv::Writer::from_path(path)?;
-    w.write_record(["time", "y"])?;
-    for (t, v) in time.iter().zip(y) {
-        w.write_record([t.to_string(), v.to_string()])?;
+/// Whole or not at all ([`epa::fsio`]).
+fn write_time_y(path: &Path, time: &[f64], y: &[f64]) -> std::io::Result<()> {
+    let mut file = epa::fsio::AtomicFile::create(path)?;
+    {
+        let mut w = csv::Writer::from_writer(&mut file);
+        w.write_record(["time", "y"])?;
+        for (t, v) in time.iter().zip(y) {
+            w.write_record([t.to_string(), v.to_string()])?;
+        }
+        w.flush()?;
     }
-    w.flush()?;
-    Ok(())
+    file.commit()
+}
+
+/// Both paths name one existing file.
+fn same_file(a: &Path, b: &Path) -> bool {
+    matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
 }

@@ -320,7 +320,8 @@ impl AugmentedModel {
     pub fn predict_at(&self, u: &[f64], y: &[f64], k: usize, at: &[usize]) -> Vec<f64> {
         assert_eq!(u.len(), y.len(), "predict: u and y must have the same length");
         debug_assert!(at.windows(2).all(|w| w[0] < w[1]), "predict_at: indices must be sorted");
-        let k = k.max(1);
+        // A horizon of the whole record already copies every sample: longer ones change nothing.
+        let k = k.clamp(1, y.len().max(1));
         let y0 = y.first().copied().unwrap_or(0.0);
         let c = Chain::new(self, y0, y.len());
         let v = c.command(u);
