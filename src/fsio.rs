@@ -19,22 +19,7 @@ fn named(path: &Path, e: io::Error) -> io::Error {
 impl AtomicFile {
     /// Start writing `path`: its directory must exist and `path` must not be a directory.
     pub fn create(path: &Path) -> io::Result<Self> {
-        if path.is_dir() {
-            return Err(io::Error::new(io::ErrorKind::IsADirectory, format!("{}: is a directory", path.display())));
-        }
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let mut b = tempfile::Builder::new();
-        b.prefix(".epa-").suffix(".tmp");
-        // The mode a plain create would get (0666 less the umask), not the temporary file's 0600.
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            b.permissions(std::fs::Permissions::from_mode(0o666));
-        }
-        let tmp = b.tempfile_in(dir).map_err(|e| named(path, e))?;
+        let tmp = temp_beside(path, ".tmp")?;
         Ok(AtomicFile { w: BufWriter::new(tmp), path: path.to_path_buf() })
     }
 
@@ -55,6 +40,34 @@ impl Write for AtomicFile {
     fn flush(&mut self) -> io::Result<()> {
         self.w.flush().map_err(|e| named(&self.path, e))
     }
+}
+
+/// A temporary file beside `path`, ending in `suffix`.
+fn temp_beside(path: &Path, suffix: &str) -> io::Result<tempfile::NamedTempFile> {
+    if path.is_dir() {
+        return Err(io::Error::new(io::ErrorKind::IsADirectory, format!("{}: is a directory", path.display())));
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let mut b = tempfile::Builder::new();
+    b.prefix(".epa-").suffix(suffix);
+    // The mode a plain create would get (0666 less the umask), not the temporary file's 0600.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    b.tempfile_in(dir).map_err(|e| named(path, e))
+}
+
+/// A temporary path beside `path` with its extension, for a writer that opens the file itself and
+/// picks the format by the extension (plotters' PNG backend); `persist(path)` puts it in place,
+/// and dropped, it is removed.
+pub fn temp_path_beside(path: &Path) -> io::Result<tempfile::TempPath> {
+    let ext = path.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
+    Ok(temp_beside(path, &format!(".tmp{ext}"))?.into_temp_path())
 }
 
 /// Write `bytes` to `path` whole or not at all.

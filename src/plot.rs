@@ -89,11 +89,14 @@ impl<'a> Chart<'a> {
         self
     }
 
-    /// Write a PNG of `w × h` pixels.
+    /// Write a PNG of `w × h` pixels, whole or not at all ([`crate::fsio`]).
     pub fn save_png(&self, path: &Path, w: u32, h: u32) -> Result<(), PlotError> {
         ensure_font()?;
-        let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
-        self.draw(root).map_err(|e| PlotError::Draw(path.display().to_string(), e))
+        let fail = |e: String| PlotError::Draw(path.display().to_string(), e);
+        let tmp = crate::fsio::temp_path_beside(path).map_err(|e| fail(e.to_string()))?;
+        let root = BitMapBackend::new(&tmp, (w, h)).into_drawing_area();
+        self.draw(root).map_err(fail)?;
+        tmp.persist(path).map_err(|e| fail(e.error.to_string()))
     }
 
     /// Render as an SVG document (for embedding in HTML reports).
@@ -219,6 +222,8 @@ mod tests {
         chart.save_png(&p, 640, 400).unwrap();
         let bytes = std::fs::read(&p).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("a.png")], "no temporary file left behind");
         let svg = chart.to_svg(640, 400).unwrap();
         assert!(svg.contains("<svg") && svg.contains("step"));
     }
