@@ -111,6 +111,22 @@ fn epa_design_end_to_end() {
         (0.9, 12.0, Mode::Ngidz, 0.5, 0.01, 4.0)
     );
 
+    // A model augmented by `epa diagnose`: the same design (the effects are left out, and the
+    // user is told), but an effect that does not parse is refused as `epa simulate` refuses it.
+    let mut aug = ModelFile::new(&model(), 0.01);
+    aug.effects = vec![serde_json::json!({"effect": "dead_time", "delay_s": 0.03})];
+    let apath = dir.path().join("aug.json");
+    aug.save(&apath).unwrap();
+    let out = epa(&["design", "--model", apath.to_str().unwrap(), "--out", c]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("effects (dead_time) that the design leaves out"));
+    assert_eq!(&ControllerFile::load(&cpath).unwrap().design, lib.design());
+    aug.effects = vec![serde_json::json!({"effect": "warp_drive"})];
+    aug.save(&apath).unwrap();
+    let out = epa(&["design", "--model", apath.to_str().unwrap(), "--out", c]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown variant `warp_drive`"));
+
     // A band below the PP stall error is warned about.
     let out = epa(&["design", "--model", m, "--out", c, "--e-se", "0.0001"]);
     assert!(out.status.success());

@@ -50,3 +50,20 @@ pub fn output_file(flag: &str, path: &std::path::Path) -> CliResult {
 pub fn output_dir(path: &std::path::Path) -> CliResult {
     epa::fsio::check_output_dir(path).map_err(|e| CliError::input(anyhow::anyhow!("--out {e}")))
 }
+
+/// A model file a controller is designed from. Effects found by `epa diagnose` must parse (as
+/// `epa simulate` requires), but a design uses only the dead zone and the ARX: say so on stderr.
+pub fn model_for_design(path: &std::path::Path) -> Result<epa::model::ModelFile, CliError> {
+    let mf = epa::model::ModelFile::load(path).map_err(CliError::input)?;
+    if !mf.effects.is_empty() {
+        let m = epa::model::augmented::AugmentedModel::from_file(&mf)
+            .map_err(|e| CliError::input(anyhow::anyhow!("{}: {e}", path.display())))?;
+        let names: Vec<&str> = m.effects.iter().map(|e| e.name()).collect();
+        eprintln!(
+            "epa: note: {} carries effects ({}) that the design leaves out: it uses the dead zone and the ARX only",
+            path.display(),
+            names.join(", ")
+        );
+    }
+    Ok(mf)
+}

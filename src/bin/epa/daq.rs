@@ -249,7 +249,7 @@ fn positive(name: &str, v: f64) -> Result<f64, CliError> {
 /// The controller and its own sample period (if it has one).
 fn build_controller(args: &Args) -> Result<(Box<dyn LoopController>, Option<f64>), CliError> {
     if let Some(path) = &args.native {
-        let mf = epa::model::ModelFile::load(path).map_err(CliError::input)?;
+        let mf = crate::cli::model_for_design(path)?;
         let mode: epa::control::Mode = args.mode.parse().map_err(CliError::input)?;
         let spec = epa::control::ControllerSpec { mode, u_max: args.u_max, ..Default::default() };
         let ts = args.period.unwrap_or(mf.ts);

@@ -4,7 +4,6 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use epa::control::{Controller, ControllerFile, ControllerSpec, Mode};
-use epa::model::ModelFile;
 
 use crate::cli::{CliError, CliResult};
 
@@ -43,7 +42,7 @@ fn parse_mode(s: &str) -> Result<Mode, String> {
 
 pub fn run(args: Args) -> CliResult {
     crate::cli::output_file("--out", &args.out)?;
-    let mf = ModelFile::load(&args.model).map_err(CliError::input)?;
+    let mf = crate::cli::model_for_design(&args.model)?;
     let mut spec = ControllerSpec::default();
     if let Some(v) = args.zeta {
         spec.poles.zeta = v;

@@ -8,7 +8,6 @@ use std::path::PathBuf;
 use anyhow::Context;
 use epa::control::{closed_loop, random_steps, Controller, ControllerFile, ControllerSpec, Mode};
 use epa::ident::{record_closed_loop, Excitation, PositionHold};
-use epa::model::ModelFile;
 use epa::rig::{Effects, Rig, RigConfig};
 
 use crate::cli::{CliError, CliResult};
@@ -125,7 +124,7 @@ fn step_controller(args: &Args, cfg: &RigConfig) -> Result<Controller, CliError>
     let path = args.model.as_ref().ok_or_else(|| {
         input(anyhow::anyhow!("--kind steps needs --model model.json or --controller controller.json"))
     })?;
-    let model = ModelFile::load(path).map_err(input)?;
+    let model = crate::cli::model_for_design(path)?;
     same_period(path, model.ts, cfg.ts, "model")?;
     let mode = match args.mode.to_ascii_uppercase().as_str() {
         "PP" => Mode::Pp,
