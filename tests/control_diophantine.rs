@@ -185,6 +185,18 @@ fn first_order_plant_by_hand() {
     assert_relative_eq!(d.t[2], t2, max_relative = 1e-14);
 }
 
+/// The same plant with a gain at the top of f64's range: G and H underflow (to subnormals), a
+/// controller that would send nothing, so the design is refused by name instead.
+#[test]
+fn a_gain_out_of_floating_point_range_is_refused() {
+    let spec = PoleSpec { zeta: 2.0, wn: 10.0 };
+    for b in [1e308, -1e307] {
+        let e = design(&Arx::new(vec![-0.9], vec![b], 1).unwrap(), &spec, 0.01).unwrap_err().to_string();
+        assert!(e.contains("out of range"), "b = {b:e}: {e}");
+    }
+    assert!(design(&Arx::new(vec![-0.9], vec![1e-6], 1).unwrap(), &spec, 0.01).is_ok());
+}
+
 #[test]
 fn characteristic_polynomial_maps_the_pair_and_pads_with_origin_poles() {
     let ts = 0.01;

@@ -65,6 +65,14 @@ pub fn design(arx: &Arx, poles: &PoleSpec, ts: f64) -> Result<RstDesign, Control
         )));
     }
     let h = poly::eval_at_one(&t) / b1;
+    // A gain so far out of range (|b| near 1e308) that the design over- or underflows would give
+    // a controller that sends nothing or infinity: refuse it by name.
+    let finite = sol.f.iter().chain(&sol.g).all(|v| v.is_finite());
+    if !finite || !h.is_normal() || !sol.g.iter().any(|v| v.is_normal()) {
+        return Err(ControlError::Design(format!(
+            "the design over- or underflows (H = {h:e}): the model's gain B(1) = {b1:e} is out of range"
+        )));
+    }
     Ok(RstDesign { f: sol.f, g: sol.g, h, t })
 }
 
