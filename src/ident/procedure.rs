@@ -215,7 +215,10 @@ fn validate(cfg: &IdentConfig) -> Result<(), IdentError> {
     }
     if let Some(s) = cfg.end_stops {
         if !(s.lower.is_finite() && s.upper.is_finite() && s.margin >= 0.0 && s.lower + 2.0 * s.margin < s.upper) {
-            return cerr(format!("end stops must satisfy lower + 2·margin < upper (got {s:?})"));
+            return cerr(format!(
+                "end stops must be finite with lower + 2·margin < upper (got lower {} m, upper {} m, margin {} m)",
+                s.lower, s.upper, s.margin
+            ));
         }
     }
     if !(cfg.rls_delta > 0.0 && cfg.rls_delta.is_finite()) {
