@@ -138,4 +138,8 @@ fn step_tests_refuse_what_they_cannot_run() {
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("shorter than one sample"), "{stderr}");
     assert!(!Path::new(&out).exists(), "nothing written on refusal");
+    // A recording too short for the other verbs is written, with a note saying so.
+    let (code, stderr) = epa(&["rig", "--duration", "0.3", "--out", &out]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("30 samples is fewer than the 50"), "{stderr}");
 }

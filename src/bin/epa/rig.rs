@@ -233,6 +233,13 @@ pub fn run(args: Args) -> CliResult {
         }
     };
     rec.write_csv(&args.out).context("cannot write the recording").map_err(CliError::failure)?;
+    if rec.len() < epa::recording::MIN_SAMPLES {
+        eprintln!(
+            "epa rig: note: {} samples is fewer than the {} that identify, simulate and diagnose read",
+            rec.len(),
+            epa::recording::MIN_SAMPLES
+        );
+    }
     let active = effects.active();
     println!(
         "Recorded {} samples ({} s) from the virtual rig at {} kg{} to {}",
