@@ -1,34 +1,139 @@
-//! Output files written whole or not at all. The content goes to a temporary file beside the
-//! target and is renamed over it only once complete, so a run that fails halfway (an error, a full
-//! disk) leaves an existing file as it was, never truncated. Every error names the file.
+//! Output files written whole or not at all. A plain file (new, or an existing regular file with
+//! no other hard link) is written to a temporary file beside it, `<name>.<random>.partial`, and
+//! renamed over it once complete, keeping an existing file's mode: a run that fails halfway (an
+//! error, a full disk) leaves the file as it was. Anything a rename would replace instead of
+//! writing to (a symlink, a device, a FIFO, `/dev/stdout`, a file with other hard links), and a
+//! file in a directory where no temporary can be made, is written in place, as a plain create
+//! would. Every error names the file.
 
+use std::fs::{File, OpenOptions};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 /// An output file being written; [`commit`](Self::commit) puts it in place. Dropped without a
-/// commit, the temporary file is removed and the target is untouched.
+/// commit, a temporary file is removed and the target is untouched (an in-place one keeps what
+/// was written).
 pub struct AtomicFile {
-    w: BufWriter<tempfile::NamedTempFile>,
+    w: BufWriter<Sink>,
     path: PathBuf,
+}
+
+enum Sink {
+    Temp(tempfile::NamedTempFile),
+    InPlace(File),
+}
+
+impl Write for Sink {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        match self {
+            Sink::Temp(t) => t.write(buf),
+            Sink::InPlace(f) => f.write(buf),
+        }
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        match self {
+            Sink::Temp(t) => t.flush(),
+            Sink::InPlace(f) => f.flush(),
+        }
+    }
 }
 
 fn named(path: &Path, e: io::Error) -> io::Error {
     io::Error::new(e.kind(), format!("{}: {e}", path.display()))
 }
 
+/// How `path` is written.
+enum Plan {
+    /// Through a temporary file renamed over it; `Some(mode)` of the file it replaces.
+    Rename(Option<std::fs::Permissions>),
+    InPlace,
+}
+
+fn plan(path: &Path) -> io::Result<Plan> {
+    match std::fs::symlink_metadata(path) {
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(Plan::Rename(None)),
+        Err(e) => Err(named(path, e)),
+        Ok(m) if m.is_dir() => {
+            Err(io::Error::new(io::ErrorKind::IsADirectory, format!("{}: is a directory", path.display())))
+        }
+        Ok(m) if m.file_type().is_file() && single_link(&m) => {
+            // A file we may not write (read-only) stays refused, as a plain create refuses it.
+            OpenOptions::new().write(true).open(path).map_err(|e| named(path, e))?;
+            Ok(Plan::Rename(Some(m.permissions())))
+        }
+        Ok(_) => Ok(Plan::InPlace),
+    }
+}
+
+#[cfg(unix)]
+fn single_link(m: &std::fs::Metadata) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    m.nlink() <= 1
+}
+
+#[cfg(not(unix))]
+fn single_link(_: &std::fs::Metadata) -> bool {
+    true
+}
+
+/// A temporary file beside `path`, `<name>.<random>.partial<ext>`, with `mode` or, for a new
+/// file, the mode a plain create would get (0666 less the umask), not tempfile's 0600.
+fn temp_beside(path: &Path, ext: &str, mode: Option<&std::fs::Permissions>) -> io::Result<tempfile::NamedTempFile> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let prefix = format!("{name}.");
+    let suffix = format!(".partial{ext}");
+    let mut b = tempfile::Builder::new();
+    b.prefix(&prefix).suffix(&suffix);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let tmp = b.tempfile_in(dir)?;
+    if let Some(mode) = mode {
+        tmp.as_file().set_permissions(mode.clone())?;
+    }
+    Ok(tmp)
+}
+
+/// The temporary file `path` is written through, or `None` to write it in place: a target a
+/// rename would replace rather than write to, or a writable file in a directory where no
+/// temporary can be made (as a plain create, which needs no new entry there).
+fn temp_for(path: &Path, ext: &str) -> io::Result<Option<tempfile::NamedTempFile>> {
+    match plan(path)? {
+        Plan::Rename(mode) => match temp_beside(path, ext, mode.as_ref()) {
+            Ok(t) => Ok(Some(t)),
+            Err(e) if e.kind() == io::ErrorKind::PermissionDenied && mode.is_some() => Ok(None),
+            Err(e) => Err(named(path, e)),
+        },
+        Plan::InPlace => Ok(None),
+    }
+}
+
 impl AtomicFile {
-    /// Start writing `path`: its directory must exist and `path` must not be a directory.
+    /// Start writing `path` (see the module docs for when it goes through a temporary file).
     pub fn create(path: &Path) -> io::Result<Self> {
-        let tmp = temp_beside(path, ".tmp")?;
-        Ok(AtomicFile { w: BufWriter::new(tmp), path: path.to_path_buf() })
+        let sink = match temp_for(path, "")? {
+            Some(t) => Sink::Temp(t),
+            None => Sink::InPlace(File::create(path).map_err(|e| named(path, e))?),
+        };
+        Ok(AtomicFile { w: BufWriter::new(sink), path: path.to_path_buf() })
     }
 
-    /// Flush and rename over the target.
+    /// Flush and put the file in place.
     pub fn commit(self) -> io::Result<()> {
         let path = self.path;
-        let tmp = self.w.into_inner().map_err(|e| named(&path, e.into_error()))?;
-        tmp.as_file().sync_all().map_err(|e| named(&path, e))?;
-        tmp.persist(&path).map_err(|e| named(&path, e.error))?;
+        match self.w.into_inner().map_err(|e| named(&path, e.into_error()))? {
+            Sink::Temp(tmp) => {
+                tmp.as_file().sync_all().map_err(|e| named(&path, e))?;
+                tmp.persist(&path).map_err(|e| named(&path, e.error))?;
+            }
+            Sink::InPlace(mut f) => f.flush().map_err(|e| named(&path, e))?,
+        }
         Ok(())
     }
 }
@@ -42,34 +147,6 @@ impl Write for AtomicFile {
     }
 }
 
-/// A temporary file beside `path`, ending in `suffix`.
-fn temp_beside(path: &Path, suffix: &str) -> io::Result<tempfile::NamedTempFile> {
-    if path.is_dir() {
-        return Err(io::Error::new(io::ErrorKind::IsADirectory, format!("{}: is a directory", path.display())));
-    }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut b = tempfile::Builder::new();
-    b.prefix(".epa-").suffix(suffix);
-    // The mode a plain create would get (0666 less the umask), not the temporary file's 0600.
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        b.permissions(std::fs::Permissions::from_mode(0o666));
-    }
-    b.tempfile_in(dir).map_err(|e| named(path, e))
-}
-
-/// A temporary path beside `path` with its extension, for a writer that opens the file itself and
-/// picks the format by the extension (plotters' PNG backend); `persist(path)` puts it in place,
-/// and dropped, it is removed.
-pub fn temp_path_beside(path: &Path) -> io::Result<tempfile::TempPath> {
-    let ext = path.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
-    Ok(temp_beside(path, &format!(".tmp{ext}"))?.into_temp_path())
-}
-
 /// Write `bytes` to `path` whole or not at all.
 pub fn write(path: &Path, bytes: impl AsRef<[u8]>) -> io::Result<()> {
     let mut f = AtomicFile::create(path)?;
@@ -77,20 +154,52 @@ pub fn write(path: &Path, bytes: impl AsRef<[u8]>) -> io::Result<()> {
     f.commit()
 }
 
-/// Refuse an output path that cannot be written before any work is done: a directory, or a
-/// file in a directory that does not exist (or is a file).
+/// Let `render` write a file by its path (plotters' PNG backend opens the file itself and picks the
+/// format by the extension), whole or not at all as [`AtomicFile`] writes.
+pub fn write_by_path(path: &Path, render: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
+    let ext = path.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
+    match temp_for(path, &ext).map_err(|e| e.to_string())? {
+        Some(t) => {
+            let tmp = t.into_temp_path();
+            render(&tmp)?;
+            tmp.persist(path).map_err(|e| named(path, e.error).to_string())
+        }
+        None => render(path),
+    }
+}
+
+/// Refuse an output path that cannot be written, before any work is done: a directory (or a
+/// name ending in `/`), a file in a directory that does not exist (or is a file) or where no file
+/// can be created, or an existing file that cannot be opened for writing.
 pub fn check_output_file(path: &Path) -> Result<(), String> {
     if path.is_dir() {
         return Err(format!("{}: is a directory, not a file", path.display()));
     }
-    match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() && d.exists() && !d.is_dir() => {
-            Err(format!("{}: {} is a file, not a directory", path.display(), d.display()))
-        }
-        Some(d) if !d.as_os_str().is_empty() && !d.is_dir() => {
-            Err(format!("{}: directory {} does not exist", path.display(), d.display()))
-        }
-        _ => Ok(()),
+    if path.as_os_str().to_string_lossy().ends_with('/') {
+        return Err(format!("{}: ends in `/`, so it names a directory, not a file", path.display()));
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if dir.exists() && !dir.is_dir() {
+        return Err(format!("{}: {} is a file, not a directory", path.display(), dir.display()));
+    }
+    if !dir.is_dir() {
+        return Err(format!("{}: directory {} does not exist", path.display(), dir.display()));
+    }
+    match std::fs::symlink_metadata(path) {
+        // Opening a regular file for writing (no truncation) tells whether it can be written; a
+        // FIFO or device is not opened here (a FIFO would block until a reader comes).
+        Ok(m) if m.file_type().is_file() => OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map(|_| ())
+            .map_err(|e| format!("{}: cannot be written: {e}", path.display())),
+        Ok(_) => Ok(()),
+        Err(_) => tempfile::tempfile_in(dir)
+            .map(|_| ())
+            .map_err(|e| format!("{}: no file can be created in {}: {e}", path.display(), dir.display())),
     }
 }
 
@@ -110,6 +219,13 @@ pub fn check_output_dir(path: &Path) -> Result<(), String> {
 mod tests {
     use super::*;
 
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> =
+            std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        v.sort();
+        v
+    }
+
     #[test]
     fn a_failed_write_leaves_the_old_file_and_no_temporary() {
         let dir = tempfile::tempdir().unwrap();
@@ -118,25 +234,54 @@ mod tests {
         {
             let mut f = AtomicFile::create(&p).unwrap();
             f.write_all(b"half of the new").unwrap();
+            assert_eq!(names(dir.path()).len(), 2, "the new content goes to a temporary beside");
             // dropped without commit: the run failed
         }
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "old\n");
         write(&p, "new\n").unwrap();
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "new\n");
-        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
-        assert_eq!(names, vec![std::ffi::OsString::from("out.csv")], "no temporary file left behind");
+        assert_eq!(names(dir.path()), ["out.csv"], "no temporary file left behind");
     }
 
     #[cfg(unix)]
     #[test]
-    fn the_file_gets_a_plain_create_mode_not_the_temporary_files() {
+    fn a_new_file_gets_a_plain_create_mode_and_an_existing_one_keeps_its_own() {
         use std::os::unix::fs::PermissionsExt;
         let dir = tempfile::tempdir().unwrap();
-        let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+        let (a, b, c) = (dir.path().join("a"), dir.path().join("b"), dir.path().join("c"));
         std::fs::write(&a, "x").unwrap();
         write(&b, "x").unwrap();
         let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode(&b), mode(&a));
+        std::fs::write(&c, "private").unwrap();
+        std::fs::set_permissions(&c, std::fs::Permissions::from_mode(0o600)).unwrap();
+        write(&c, "still private").unwrap();
+        assert_eq!(mode(&c), 0o600);
+    }
+
+    /// A rename would replace a symlink or a hard-linked file instead of writing to it: those
+    /// are written in place, through the link, as a plain create writes them.
+    #[cfg(unix)]
+    #[test]
+    fn links_are_written_through_not_replaced() {
+        use std::os::unix::fs::MetadataExt;
+        let dir = tempfile::tempdir().unwrap();
+        let (real, link, hard) = (dir.path().join("real"), dir.path().join("link"), dir.path().join("hard"));
+        std::fs::write(&real, "old").unwrap();
+        std::os::unix::fs::symlink(&real, &link).unwrap();
+        write(&link, "via symlink").unwrap();
+        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read_to_string(&real).unwrap(), "via symlink");
+        std::fs::hard_link(&real, &hard).unwrap();
+        write(&hard, "via hard link").unwrap();
+        assert_eq!(std::fs::read_to_string(&real).unwrap(), "via hard link");
+        assert_eq!(std::fs::metadata(&real).unwrap().nlink(), 2);
+        let png = dir.path().join("p.png");
+        std::os::unix::fs::symlink(&real, &png).unwrap();
+        write_by_path(&png, |p| std::fs::write(p, "rendered").map_err(|e| e.to_string())).unwrap();
+        assert!(std::fs::symlink_metadata(&png).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read_to_string(&real).unwrap(), "rendered");
+        assert_eq!(names(dir.path()), ["hard", "link", "p.png", "real"]);
     }
 
     #[test]
@@ -147,7 +292,10 @@ mod tests {
         assert!(check_output_file(dir.path()).unwrap_err().contains("is a directory"));
         assert!(check_output_file(&file.join("x.csv")).unwrap_err().contains("is a file"));
         assert!(check_output_file(&dir.path().join("nope/x.csv")).unwrap_err().contains("does not exist"));
+        let slash = format!("{}/new/", dir.path().display());
+        assert!(check_output_file(Path::new(&slash)).unwrap_err().contains("names a directory"));
         assert!(check_output_file(&dir.path().join("x.csv")).is_ok());
+        assert!(check_output_file(&file).is_ok());
         assert!(check_output_file(Path::new("x.csv")).is_ok());
         assert!(check_output_dir(&file).unwrap_err().contains("is a file"));
         assert!(check_output_dir(&file.join("sub")).unwrap_err().contains("is a file"));

@@ -92,11 +92,8 @@ impl<'a> Chart<'a> {
     /// Write a PNG of `w × h` pixels, whole or not at all ([`crate::fsio`]).
     pub fn save_png(&self, path: &Path, w: u32, h: u32) -> Result<(), PlotError> {
         ensure_font()?;
-        let fail = |e: String| PlotError::Draw(path.display().to_string(), e);
-        let tmp = crate::fsio::temp_path_beside(path).map_err(|e| fail(e.to_string()))?;
-        let root = BitMapBackend::new(&tmp, (w, h)).into_drawing_area();
-        self.draw(root).map_err(fail)?;
-        tmp.persist(path).map_err(|e| fail(e.error.to_string()))
+        crate::fsio::write_by_path(path, |p| self.draw(BitMapBackend::new(p, (w, h)).into_drawing_area()))
+            .map_err(|e| PlotError::Draw(path.display().to_string(), e))
     }
 
     /// Render as an SVG document (for embedding in HTML reports).

@@ -65,7 +65,7 @@ fn sizes_no_run_could_use_are_refused_by_name() {
         args.extend_from_slice(extra);
         refused(&args, needle);
     };
-    identify(&["--nk", "1500"], "nk ≤ 100");
+    identify(&["--nk", "1500"], "nk ≤ 500");
     identify(&["--na", "17"], "na ≤ 16");
     identify(&["--horizon", "18446744073709551615"], "not shorter than the recording");
     identify(&["--cost-horizon", "10000000000"], "not shorter than the recording");
@@ -78,7 +78,7 @@ fn sizes_no_run_could_use_are_refused_by_name() {
     m["arx"]["nk"] = 100_000.into();
     let nk = d.join("nk.json");
     std::fs::write(&nk, m.to_string()).unwrap();
-    refused(&["design", "--model", s(&nk), "--out", s(&d.join("c.json"))], "nk = 100000 exceeds 100");
+    refused(&["design", "--model", s(&nk), "--out", s(&d.join("c.json"))], "nk = 100000 exceeds 500");
 
     let r = d.join("r.csv");
     refused(&["rig", "--duration", "1e12", "--out", s(&r)], "exceeds the rig's limit");

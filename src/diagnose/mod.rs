@@ -366,12 +366,13 @@ pub fn diagnose(
     Ok(Outcome { diagnosis, augmented, series })
 }
 
-/// Input checks beyond the recording's own validation: sampling agrees with the model.
 /// Largest |u| a recording may hold, V: a proportional valve takes ±10 V (or 4–20 mA).
 const PLAUSIBLE_U_V: f64 = 100.0;
 /// Largest |y| a recording may hold, m.
 const PLAUSIBLE_Y_M: f64 = 100.0;
 
+/// Input checks beyond the recording's own validation: values in the units the diagnosis reads,
+/// sampling that agrees with the model.
 fn check_input(model: &ModelFile, rec: &Recording) -> Result<f64, DiagnoseError> {
     if rec.len() < crate::recording::MIN_SAMPLES {
         return Err(DiagnoseError::Input(format!("recording too short: {} samples", rec.len())));

@@ -343,6 +343,13 @@ mod tests {
         assert!(read.contains("overflows") && read.contains("y = 1e306"), "{read}");
         let step = fmu.step(&mut values).unwrap_err().to_string();
         assert!(step.contains("overflows"), "{step}");
+        // A step with no read of `u` before it (the sample evaluated afresh) reports it too.
+        let mut values = Values::from_table(&info.variables);
+        let mut fresh = EpaController::initialize(&mut values).unwrap();
+        values.set_real(VR_R, r);
+        values.set_real(VR_Y, y);
+        let step = fresh.step(&mut values).unwrap_err().to_string();
+        assert!(step.contains("overflows"), "{step}");
         // A finite command with the same history is unaffected.
         values.set_real(VR_Y, 0.001);
         fmu.outputs(&mut values).unwrap();

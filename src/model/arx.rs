@@ -9,8 +9,9 @@ use super::ModelError;
 /// Largest na and nb a model may have: far above what a valve–cylinder needs (3–5), low enough
 /// that a design or a diagnosis stays quick.
 pub const MAX_ORDER: usize = 16;
-/// Largest input delay nk in samples (1 s at Ts = 10 ms): a longer one is no positioning loop's.
-pub const MAX_DELAY: usize = 100;
+/// Largest input delay nk in samples (5 s at Ts = 10 ms, 0.5 s at 1 ms): a longer one is no
+/// positioning loop's, and the design's degree grows with it.
+pub const MAX_DELAY: usize = 500;
 
 /// ARX coefficients. `a[i-1]` is `a_i`, `b[j-1]` is `b_j` (MATLAB indexing shifted to 0-based).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

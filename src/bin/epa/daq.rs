@@ -75,7 +75,7 @@ pub struct Args {
     pub plant_model: Option<PathBuf>,
 
     /// sim: start position in m (default 0.25, mid-stroke).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub y0: Option<f64>,
 
     /// sim: virtual-rig payload in kg (default 8.2).
@@ -91,7 +91,7 @@ pub struct Args {
     pub profile: Option<PathBuf>,
 
     /// Reference steps position_m@time_s, comma separated.
-    #[arg(long, value_name = "P@T,...")]
+    #[arg(long, value_name = "P@T,...", allow_hyphen_values = true)]
     pub steps: Option<String>,
 
     /// Run length in s (default: last breakpoint + 2 s).
@@ -127,7 +127,7 @@ pub struct Args {
     pub slew: Option<f64>,
 
     /// Valid position range MIN,MAX in m.
-    #[arg(long, default_value = "0,0.5")]
+    #[arg(long, default_value = "0,0.5", allow_hyphen_values = true)]
     pub stroke: String,
 
     /// Stuck-sensor time in s (0 = off).
@@ -184,7 +184,7 @@ pub struct ServerArgs {
     pub plant_model: Option<PathBuf>,
 
     /// Start position in m (default 0.25).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub y0: Option<f64>,
 
     /// Virtual-rig payload in kg (default 8.2).

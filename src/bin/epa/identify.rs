@@ -45,10 +45,10 @@ pub struct Args {
     #[arg(long)]
     cost_horizon: Option<usize>,
     /// Lower end stop, m.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     stroke_min: f64,
     /// Upper end stop, m.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     stroke_max: f64,
     /// Reject samples closer than this to an end stop, m.
     #[arg(long, default_value_t = 0.005)]
