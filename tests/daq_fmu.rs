@@ -165,8 +165,13 @@ fn udp_in_real_time_for_10_s_matches_the_cosimulation() {
 fn fmu_setting_errors_are_usage_errors() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x.csv");
-    for (extra, words) in [(vec!["--period", "0.015"], "not a whole multiple"), (vec!["--param", "nosuch=1"], "nosuch")]
-    {
+    // The last two are refused by the FMU itself, while it is set up: still the user's values.
+    for (extra, words) in [
+        (vec!["--period", "0.015"], "not a whole multiple"),
+        (vec!["--param", "nosuch=1"], "nosuch"),
+        (vec!["--param", "mode=7"], "mode = 7 is not an item"),
+        (vec!["--param", "lc=5"], "lc = 5 is above its maximum 1"),
+    ] {
         let o = Command::new(EPA)
             .args(["daq", "--fmu", &controller_fmu(), "--steps", "0.1@0", "--fast", "--out", out.to_str().unwrap()])
             .args(&extra)
@@ -182,4 +187,13 @@ fn fmu_setting_errors_are_usage_errors() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("build it with ./fmu-build/build.sh"));
+    // The same for `epa cosim`: a parameter the plant FMU refuses is a usage error.
+    let o = Command::new(EPA)
+        .args(["cosim", "--loop", "--fmu-dir", fmu_dir().to_str().unwrap(), "--param", "EpaPlant.nk=100000"])
+        .args(["--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("nk = 100000 is above its maximum"), "{err}");
 }

@@ -140,14 +140,22 @@ pub enum CosimError {
     /// An error during a run, with the communication point where it happened.
     #[error("at t = {t} s: {cause}")]
     AtTime { t: f64, cause: Box<CosimError> },
+
+    /// An FMU refused a call of its set-up (a `--param` value, or its initialisation with the
+    /// values given): what the user gave is at fault, not the run.
+    #[error("{cause}")]
+    Setup { cause: Box<CosimError> },
 }
 
 impl CosimError {
-    /// True when the user's input is at fault (a file, a name, a value): `epa` exits with 2.
-    /// Failures of the FMU itself (load, calls) are runtime failures (exit 1).
+    /// True when the user's input is at fault (a file, a name, a value, a parameter the FMU
+    /// refuses while being set up): `epa` exits with 2. Failures of the FMU itself (load, calls
+    /// during the run) are runtime failures (exit 1).
     pub fn is_input_error(&self) -> bool {
-        if let CosimError::AtTime { cause, .. } = self {
-            return cause.is_input_error();
+        match self {
+            CosimError::AtTime { cause, .. } => return cause.is_input_error(),
+            CosimError::Setup { .. } => return true,
+            _ => {}
         }
         !matches!(
             self,
@@ -160,12 +168,46 @@ impl CosimError {
         )
     }
 
+    /// This error as one of the set-up (parameters, initialisation): a call the FMU refused
+    /// becomes [`CosimError::Setup`], an input error; others stay as they are.
+    pub fn during_setup(self) -> Self {
+        match self {
+            CosimError::Call { .. } => CosimError::Setup { cause: Box::new(self) },
+            other => other,
+        }
+    }
+
     /// The messages the FMU logged with this error (empty for errors that are not FMI calls).
     pub fn fmu_log(&self) -> &[LogMessage] {
         match self {
             CosimError::Instantiate { log, .. } | CosimError::Call { log, .. } => log,
-            CosimError::AtTime { cause, .. } => cause.fmu_log(),
+            CosimError::AtTime { cause, .. } | CosimError::Setup { cause } => cause.fmu_log(),
             _ => &[],
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A call the FMU refuses during set-up is the user's input at fault; the same call refused
+    /// during the run is a runtime failure.
+    #[test]
+    fn refusals_during_setup_are_input_errors() {
+        let call = || CosimError::Call {
+            fmu: "F".into(),
+            instance: "i".into(),
+            call: "fmi2SetInteger",
+            status: Status::Error,
+            log: vec![],
+        };
+        assert!(!call().is_input_error());
+        assert!(!CosimError::AtTime { t: 0.5, cause: Box::new(call()) }.is_input_error());
+        let setup = call().during_setup();
+        assert!(setup.is_input_error());
+        assert_eq!(setup.to_string(), call().to_string(), "the message is the call's");
+        let other = CosimError::Config("x".into()).during_setup();
+        assert!(matches!(other, CosimError::Config(_)), "only refused calls change");
     }
 }

@@ -41,7 +41,7 @@ impl FmuController {
         for p in params {
             let (name, value) =
                 p.split_once('=').ok_or_else(|| DaqError::Input(format!("--param `{p}`: expected NAME=VALUE")))?;
-            inst.set_from_str(name.trim(), value.trim()).map_err(err)?;
+            inst.set_from_str(name.trim(), value.trim()).map_err(|e| err(e.during_setup()))?;
         }
         let var = |inst: &Instance, name: &str, want: Causality| -> Result<u32, DaqError> {
             let v = inst.variable(name).map_err(err)?;
@@ -57,7 +57,7 @@ impl FmuController {
         };
         let vr_in = [var(&inst, "r", Causality::Input)?, var(&inst, "y", Causality::Input)?];
         let vr_out = [var(&inst, "u", Causality::Output)?];
-        inst.initialize(0.0, None).map_err(err)?;
+        inst.initialize(0.0, None).map_err(|e| err(e.during_setup()))?;
         let ts = match inst.variable("Ts") {
             Ok(_) => inst.get_real_by_name("Ts").map_err(err)?,
             Err(_) => fmu.info().default_experiment.step_size.ok_or_else(|| {
