@@ -40,8 +40,8 @@ impl fmt::Display for CliError {
 
 pub type CliResult = Result<(), CliError>;
 
-/// An output file that cannot be written (a directory, a missing directory) is a usage error,
-/// found before any work is done.
+/// An output file that cannot be written (a directory, a missing directory, a file or a directory
+/// we may not write) is a usage error, found before any work is done.
 pub fn output_file(flag: &str, path: &std::path::Path) -> CliResult {
     epa::fsio::check_output_file(path).map_err(|e| CliError::input(anyhow::anyhow!("{flag} {e}")))
 }
