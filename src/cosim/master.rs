@@ -242,12 +242,12 @@ impl Master {
             let spec = format!("{p}={text}");
             instances[i].set_from_str(&p.variable, text).map_err(|e| match e {
                 CosimError::BadVariable { reason, .. } => CosimError::BadParameter { spec: spec.clone(), reason },
-                other => setup(other),
+                other => other.during_setup(),
             })?;
         }
         for inst in instances.iter_mut() {
-            inst.setup_experiment(None, t0, Some(t_end)).map_err(setup)?;
-            inst.enter_initialization_mode().map_err(setup)?;
+            inst.setup_experiment(None, t0, Some(t_end)).map_err(CosimError::during_setup)?;
+            inst.enter_initialization_mode().map_err(CosimError::during_setup)?;
         }
         for (&(i, v), src) in &sources {
             if let Source::External(e) = *src {
@@ -256,7 +256,7 @@ impl Master {
             }
         }
         for inst in instances.iter_mut() {
-            inst.exit_initialization_mode().map_err(setup)?;
+            inst.exit_initialization_mode().map_err(CosimError::during_setup)?;
         }
 
         // Values read from each instance: connection sources and recorded non-fed variables.
@@ -563,10 +563,6 @@ impl Master {
             step_size: self.h,
         })
     }
-}
-
-fn setup(e: CosimError) -> CosimError {
-    e.during_setup()
 }
 
 fn at(t: f64, e: CosimError) -> CosimError {
