@@ -552,6 +552,20 @@ fn known_state(comp: &Component, s: fmi2FMUstate) -> bool {
     comp.states.contains(&(s as *mut StateBox))
 }
 
+/// Puts `snapshot` into the host's `*FMUstate`: into the state object it names (reused, as the
+/// standard suggests) or, when that is NULL, into a new one this instance owns until it is freed.
+/// The caller has checked that a non-NULL `*FMUstate` is [`known_state`].
+unsafe fn store_state(comp: &mut Component, FMUstate: *mut fmi2FMUstate, snapshot: Box<dyn Any>) {
+    let existing = *FMUstate;
+    if existing.is_null() {
+        let b = Box::into_raw(Box::new(StateBox { snapshot }));
+        comp.states.push(b);
+        *FMUstate = b as fmi2FMUstate;
+    } else {
+        (*(existing as *mut StateBox)).snapshot = snapshot;
+    }
+}
+
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
     let func = "fmi2GetFMUstate";
@@ -567,14 +581,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FM
             Ok(s) => s,
             Err(status) => return status,
         };
-        if existing.is_null() {
-            let b = Box::into_raw(Box::new(StateBox { snapshot }));
-            comp.states.push(b);
-            *FMUstate = b as fmi2FMUstate;
-        } else {
-            // Reuse the host's previous state object, as the standard suggests.
-            (*(existing as *mut StateBox)).snapshot = snapshot;
-        }
+        store_state(comp, FMUstate, snapshot);
         fmi2Status::Ok
     })
 }
@@ -695,13 +702,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
             Ok(s) => s,
             Err(status) => return status,
         };
-        if existing.is_null() {
-            let b = Box::into_raw(Box::new(StateBox { snapshot }));
-            comp.states.push(b);
-            *FMUstate = b as fmi2FMUstate;
-        } else {
-            (*(existing as *mut StateBox)).snapshot = snapshot;
-        }
+        store_state(comp, FMUstate, snapshot);
         fmi2Status::Ok
     })
 }
