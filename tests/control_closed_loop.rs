@@ -121,37 +121,96 @@ fn clipped_command_is_remembered_as_applied_anti_windup() {
     assert_relative_eq!(plant.output(), 0.3, epsilon = 1e-6);
 }
 
+/// A non-finite input is a dropped sample: the controller outputs 0 and remembers it as if the
+/// reading had stayed at the last good one. Against the RST law written out with that rule, sample
+/// for sample, through a burst that falls inside the step's transient.
 #[test]
-fn nan_input_gives_null_command_and_does_not_poison_the_state() {
+fn nan_input_is_held_as_the_last_reading_with_a_null_command() {
+    let m = linear(vec![-1.6, 0.6], vec![0.0007, 0.0004], 2);
+    let mut ctrl = Controller::new(&m, &pp(), TS).unwrap();
+    let d = ctrl.design().clone();
+    assert!(d.g.len() > 1 && d.f.len() > 1, "the test needs both recursions");
+    let (mut um, mut ym) = (vec![0.0; d.f.len() - 1], vec![0.0; d.g.len() - 1]);
+    let mut plant = HammersteinSim::new(m.clone(), TS, 0.0);
+    let bad = 13..=15;
+    for k in 0..400 {
+        let y = plant.output();
+        let r = if k >= 10 { 0.3 } else { 0.0 };
+        let (r_in, y_in) = match k {
+            13 => (f64::NAN, y),
+            14 => (r, f64::NAN),
+            15 => (f64::INFINITY, f64::NEG_INFINITY),
+            _ => (r, y),
+        };
+        let (want, y_kept) = if bad.contains(&k) {
+            (0.0, ym[0])
+        } else {
+            let mut v = d.h * r - d.g[0] * y;
+            for i in 1..d.g.len() {
+                v -= d.g[i] * ym[i - 1];
+            }
+            for i in 1..d.f.len() {
+                v -= d.f[i] * um[i - 1];
+            }
+            (v, y)
+        };
+        let got = ctrl.step(r_in, y_in);
+        assert!((got - want).abs() < 1e-9, "sample {k}: {got} vs {want}");
+        um.rotate_right(1);
+        um[0] = want;
+        ym.rotate_right(1);
+        ym[0] = y_kept;
+        plant.step(got);
+    }
+    // The burst cost time, not the target: the integrating loop still settles on it.
+    assert_relative_eq!(plant.output(), 0.3, epsilon = 1e-6);
+}
+
+/// The same burst in every mode, at rest before a step. At rest every mode's linear law gives 0 (to
+/// rounding; NGIDZ then sits on the dead zone's edge), so a burst held as described leaves the run as
+/// it was without it. A poisoned state (null
+/// commands for good, or a NaN kept in the history) would leave the plant where it started.
+#[test]
+fn nan_input_does_not_poison_any_mode() {
     let m = Hammerstein::new(
         DeadZone::new(-1.0, 0.8, 1.0, 1.0).unwrap(),
         Arx::new(vec![-1.6, 0.6], vec![0.002], 1).unwrap(),
     )
     .unwrap();
+    let burst = 20..=22;
     for mode in Mode::ALL {
         let spec = ControllerSpec { mode, ..fast() };
-        let mut ctrl = Controller::new(&m, &spec, TS).unwrap();
-        let mut plant = HammersteinSim::new(m.clone(), TS, 0.1);
-        for k in 0..300 {
-            let y = plant.output();
-            let (r, y_in) = match k {
-                50 => (f64::NAN, y),
-                51 => (0.2, f64::NAN),
-                52 => (f64::INFINITY, f64::NEG_INFINITY),
-                _ => (0.2, y),
-            };
-            let u = ctrl.step(r, y_in);
-            if (50..=52).contains(&k) {
-                assert_eq!(u, 0.0, "{mode}: a non-finite input gives the null command");
+        let run = |with_burst: bool| {
+            let mut ctrl = Controller::new(&m, &spec, TS).unwrap();
+            let mut plant = HammersteinSim::new(m.clone(), TS, 0.1);
+            let mut trace = Vec::new();
+            for k in 0..300 {
+                let y = plant.output();
+                let r = if k >= 50 { 0.2 } else { 0.1 };
+                let (r_in, y_in) = match k {
+                    20 if with_burst => (f64::NAN, y),
+                    21 if with_burst => (r, f64::NAN),
+                    22 if with_burst => (f64::INFINITY, f64::NEG_INFINITY),
+                    _ => (r, y),
+                };
+                let u = ctrl.step(r_in, y_in);
+                plant.step(u);
+                trace.push((u, y));
             }
-            assert!(u.is_finite() && u.abs() <= spec.u_max);
-            plant.step(u);
+            // Huge finite inputs that overflow the recursion are handled the same way.
+            assert_eq!(ctrl.step(1e308, -1e308), 0.0, "{mode}");
+            trace
+        };
+        let (clean, burst_run) = (run(false), run(true));
+        for k in burst.clone() {
+            assert_eq!(burst_run[k].0, 0.0, "{mode}: a non-finite input gives the null command");
         }
-        // It still reaches the target (the dead band leaves PP short of it).
-        assert!((plant.output() - 0.2).abs() < 0.05, "{mode}: {}", plant.output());
-        // Huge finite inputs that overflow the recursion are handled the same way.
-        assert_eq!(ctrl.step(1e308, -1e308), 0.0);
-        assert!(ctrl.step(0.2, 0.2).is_finite());
+        for (k, (a, b)) in clean.iter().zip(&burst_run).enumerate() {
+            let same_u = burst.contains(&k) || (a.0 - b.0).abs() < 1e-9;
+            assert!(same_u && (a.1 - b.1).abs() < 1e-12, "{mode} sample {k}: {a:?} vs {b:?}");
+        }
+        let moved = clean.last().unwrap().1 - 0.1;
+        assert!(moved > 0.05, "{mode}: the step must move the plant (moved {moved} m)");
     }
 }
 
