@@ -21,10 +21,6 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-fn status_col(rec: &Recording) -> Vec<String> {
-    rec.extra.iter().find(|(n, _)| n == "status").expect("status column").1.clone()
-}
-
 fn timing_json(out: &Path) -> serde_json::Value {
     let p = epa::daq::timing_path(out);
     serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap()
@@ -94,8 +90,10 @@ fn udp_in_real_time_matches_the_simulation() {
 
     let (a, b) = (Recording::read_csv(&sim).unwrap(), Recording::read_csv(&net).unwrap());
     assert_eq!((a.len(), b.len()), (1000, 1000));
-    // Both steps: figures within 2 periods / 0.2 mm / 1 % of the simulation. (In lockstep on
-    // loopback they are normally identical; a stale tick on a loaded machine may shift them a little.)
+    let same = assert_identical_until_first_stale(&a, &b);
+    println!("identical to the simulation for {same} of 1000 samples (then a stale tick)");
+    // After a stale tick (the previous position held once, on a loaded machine) the two part a
+    // little: both steps' figures within 2 periods / 0.2 mm / 1 % of the simulation.
     for (t_step, r_final, end) in [(1.0, 0.35, 500), (5.0, 0.25, 1000)] {
         let k0 = (t_step / TS) as usize - 1;
         let ma = step_metrics(&a.time[k0..end], &a.y[k0..end], r_final, t_step).unwrap();
@@ -128,12 +126,9 @@ fn udp_in_real_time_matches_the_simulation() {
         f("compute", "max_us"),
         t["missed_deadlines"]
     );
+    // The timing figures are reported, not judged: a test shares 2 cores with the rest of the
+    // suite, and speed belongs in `benches/`. Their quantiles are tested in src/daq/timing.rs.
     assert_eq!(t["ticks"], 1000);
-    // Loose on purpose: the suite runs beside other tests on 2 shared cores; the figures are reported.
-    assert!(t["missed_fraction"].as_f64().unwrap() < 0.25, "missed deadlines: {t}");
-    for k in ["jitter", "compute", "tick_work"] {
-        assert!(f(k, "p50_us") <= f(k, "p99_us") && f(k, "p99_us") <= f(k, "max_us"), "{k}: {t}");
-    }
     // The endpoint got the probe, 1000 commands and the final null.
     assert_eq!(log.len(), 1002);
     assert!(log[1..=1000].iter().all(|c| c.status & cmd::ENABLE != 0));

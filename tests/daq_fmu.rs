@@ -131,9 +131,10 @@ fn udp_in_real_time_for_10_s_matches_the_cosimulation() {
     println!("{}", String::from_utf8_lossy(&o.stdout));
     let rec = Recording::read_csv(&out).unwrap();
     assert_eq!(rec.len(), 1000);
-    // Tolerance: 2 periods on rise and settling time, 0.2 mm on the steady-state error, 1 % on
-    // overshoot. On loopback in lockstep the samples are normally identical; a stale tick on a
-    // loaded machine (previous position held once) may shift them a little.
+    let same = assert_identical_until_first_stale(&reference, &rec);
+    println!("identical to the co-simulation for {same} of 1000 samples (then a stale tick)");
+    // After a stale tick (the previous position held once, on a loaded machine) the two part a
+    // little: 2 periods on rise and settling time, 0.2 mm on the steady-state error, 1 % on overshoot.
     for (t_step, r_final, end) in [(1.0, 0.1, 500), (5.0, 0.05, 1000)] {
         let k0 = (t_step / TS) as usize - 1;
         let ma = step_metrics(&reference.time[k0..end], &reference.y[k0..end], r_final, t_step).unwrap();
@@ -154,8 +155,9 @@ fn udp_in_real_time_for_10_s_matches_the_cosimulation() {
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(epa::daq::timing_path(&out)).unwrap()).unwrap();
     let t = &j["timing"];
+    // Reported, not judged (speed belongs in `benches/`).
     println!("jitter {} | compute {} | missed {}", t["jitter"], t["compute"], t["missed_deadlines"]);
-    assert!(t["missed_fraction"].as_f64().unwrap() < 0.05, "{t}");
+    assert_eq!(t["ticks"], 1000);
     assert_eq!(log.len(), 1002);
     assert_ne!(log[1001].status & cmd::FINAL, 0);
 }

@@ -25,9 +25,7 @@ echo "== FMUs"
 
 echo "== Rust co-simulation master and DAQ host on the built FMUs"
 cargo test --locked --test cosim_epa -- --ignored
-# The 10 s real-time UDP run with the FMU is left to `cargo test --test daq_fmu -- --ignored`
-# (timing on a shared CI machine); the real-time UDP loop itself is tested in daq_cli.
-cargo test --locked --test daq_fmu -- --ignored --skip udp_in_real_time
+cargo test --locked --test daq_fmu -- --ignored
 
 echo "== FMU tests (fmpy)"
 if ls tests/python/test_*.py >/dev/null 2>&1; then

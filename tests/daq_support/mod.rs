@@ -10,6 +10,7 @@ use std::thread::JoinHandle;
 
 use epa::daq::{Injection, RigServer, ServerConfig, ServerMode, ServerReport};
 use epa::model::{Arx, DeadZone, Hammerstein, HammersteinSim};
+use epa::recording::Recording;
 
 pub const TS: f64 = 0.01;
 
@@ -137,4 +138,20 @@ impl ServerProcess {
         assert!(st.success(), "rig-server exited with {st}");
         read_command_log(&self.log)
     }
+}
+
+/// The recording's per-sample `status` column (`ok`, `stale`, `fault:…`).
+pub fn status_col(rec: &Recording) -> Vec<String> {
+    rec.extra.iter().find(|(n, _)| n == "status").expect("status column").1.clone()
+}
+
+/// Samples before the first one that is not `ok`: until a tick is held, a lockstep loop over UDP
+/// must be the simulation itself, sample for sample.
+pub fn assert_identical_until_first_stale(sim: &Recording, udp: &Recording) -> usize {
+    let st = status_col(udp);
+    let n = st.iter().position(|s| s != "ok").unwrap_or(st.len());
+    for k in 0..n {
+        assert_eq!((sim.u[k], sim.y[k]), (udp.u[k], udp.y[k]), "sample {k} before any stale tick");
+    }
+    n
 }
