@@ -203,16 +203,31 @@ pub fn check_output_file(path: &Path) -> Result<(), String> {
     }
 }
 
-/// Refuse an output directory that is an existing file, before any work is done.
+/// Refuse an output directory that cannot be used, before any work is done: it or a directory on
+/// its path is an existing file, no file can be created in it, or (when it does not exist yet) it
+/// cannot be created in the nearest directory that does exist.
 pub fn check_output_dir(path: &Path) -> Result<(), String> {
+    let mut nearest = None;
     let mut p = Some(path);
     while let Some(d) = p.filter(|d| !d.as_os_str().is_empty()) {
         if d.exists() && !d.is_dir() {
             return Err(format!("{}: {} is a file, not a directory", path.display(), d.display()));
         }
+        if nearest.is_none() && d.is_dir() {
+            nearest = Some(d);
+        }
         p = d.parent();
     }
-    Ok(())
+    let nearest = nearest.unwrap_or(Path::new("."));
+    if nearest == path {
+        tempfile::tempfile_in(path)
+            .map(|_| ())
+            .map_err(|e| format!("{}: no file can be created in it: {e}", path.display()))
+    } else {
+        tempfile::TempDir::new_in(nearest)
+            .map(|_| ())
+            .map_err(|e| format!("{}: cannot be created in {}: {e}", path.display(), nearest.display()))
+    }
 }
 
 #[cfg(test)]

@@ -40,6 +40,15 @@ fn outputs_that_cannot_be_written_are_usage_errors() {
     refused(&["diagnose", "--model", s(&model), "--recording", s(&rec), "--out", s(&file)], "is a file");
     refused(&["experiment", "--out", s(&inside_file)], "is a file");
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "x", "the file in the way is untouched");
+    // A directory nothing can be made in, even by root: /proc.
+    #[cfg(target_os = "linux")]
+    {
+        refused(&["experiment", "--out", "/proc/epa-no-such-dir/x"], "cannot be created in /proc");
+        refused(
+            &["diagnose", "--model", s(&model), "--recording", s(&rec), "--out", "/proc"],
+            "no file can be created",
+        );
+    }
 
     // simulate never writes over its own input, and a horizon of the whole record predicts nothing.
     let before = std::fs::read(&rec).unwrap();
