@@ -183,3 +183,23 @@ fn findings_hold_on_held_out_seeds() {
     assert_eq!(ordering, 36, "error ordering broken on held-out seeds: {misses:?}");
     assert!(all >= 30, "every finding on only {all} of 36 held-out seeds: {misses:?}");
 }
+
+#[test]
+fn written_files_are_the_output_directory_and_the_shared_trace_is_one_run() {
+    let res = experiment(1);
+    // The comparison's FFIDZ step is a sweep case too: written once, because it is the same run.
+    let ffidz = res.comparison.iter().find(|r| r.mode == Mode::Ffidz).unwrap();
+    let same = res.sweep.iter().find(|r| r.load_kg == ffidz.load_kg && r.distance_m == ffidz.distance_m).unwrap();
+    assert_eq!((&same.recording.u, &same.recording.y), (&ffidz.recording.u, &ffidz.recording.y));
+
+    let dir = tempfile::tempdir().unwrap();
+    let listed = epa::experiment::report::write(&res, dir.path()).unwrap();
+    let mut on_disk: Vec<String> =
+        std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().path().display().to_string()).collect();
+    on_disk.sort();
+    let mut sorted = listed.clone();
+    sorted.sort();
+    assert_eq!(sorted, on_disk, "the list of files written is what the directory holds, each once");
+    // summary, model, identification, tables; 3 comparison traces + 20 sweep traces − 1 shared; 5 plots.
+    assert_eq!(listed.len(), 4 + 3 + 20 - 1 + 5);
+}

@@ -148,10 +148,15 @@ pub fn write(res: &ExperimentResult, dir: &Path) -> anyhow::Result<Vec<String>> 
     put("identification.csv");
     crate::fsio::write(&dir.join("tables.txt"), tables(res))?;
     put("tables.txt");
+    // The comparison's FFIDZ run is also a sweep case (same mode, load and distance, hence the
+    // same run): one file.
+    let mut traces = std::collections::BTreeSet::new();
     for run in res.comparison.iter().chain(&res.sweep) {
         let name = trace_name(run);
-        run.recording.write_csv(&dir.join(&name))?;
-        put(&name);
+        if traces.insert(name.clone()) {
+            run.recording.write_csv(&dir.join(&name))?;
+            put(&name);
+        }
     }
     let labelled: Vec<(&str, &StepRun)> = res.comparison.iter().map(|r| (r.mode.name(), r)).collect();
     chart_of_runs("Fig. 5: PP, NGIDZ and FFIDZ, 100 mm step", &labelled, &dir.join("fig5_comparison.png"))?;
