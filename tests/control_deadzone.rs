@@ -234,13 +234,41 @@ fn ffidz_without_overshoot_on_all_distances_and_heavier_loads() {
     }
 }
 
+/// 10–90 % rise time of the continuous two-pole step response with damping ζ > 1 and ωn: the
+/// poles the design maps to z = e^{sTs}. Found by bisection on the closed form.
+fn two_pole_rise(zeta: f64, wn: f64) -> f64 {
+    let r = (zeta * zeta - 1.0).sqrt();
+    let (p1, p2) = (wn * (zeta - r), wn * (zeta + r));
+    let y = |t: f64| 1.0 - (p2 * (-p1 * t).exp() - p1 * (-p2 * t).exp()) / (p2 - p1);
+    let crossing = |level: f64| {
+        let (mut lo, mut hi) = (0.0, 100.0 / p1);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if y(mid) < level {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        lo
+    };
+    crossing(0.9) - crossing(0.1)
+}
+
 #[test]
-fn default_poles_rise_in_range_without_overshoot_on_the_nominal_linear_model() {
+fn tuned_poles_rise_as_the_continuous_two_pole_response_without_overshoot_on_a_linear_model() {
+    let PoleSpec { zeta, wn } = tuned().poles;
+    let want = two_pole_rise(zeta, wn);
+    assert!((0.2..0.3).contains(&want), "ζ 2, ωn 35 rad/s: {want} s"); // 2.2 / (ωn (ζ − √(ζ² − 1))) ≈ 0.234
     for b in [0.002, 0.0007] {
         let linear = Hammerstein::new(DeadZone::identity(), Arx::new(vec![-1.6, 0.6], vec![b], 1).unwrap()).unwrap();
         let o = run(&linear, &linear, &spec(Mode::Pp), 0.1, 0.0);
-        println!("b = {b}: linear rise {:.3} s, overshoot {:.4} %", o.rise_s, o.overshoot_pct);
-        assert!((0.2..=0.4).contains(&o.rise_s), "rise {}", o.rise_s);
+        println!(
+            "b = {b}: linear rise {:.4} s (continuous two-pole {want:.4} s), overshoot {:.4} %",
+            o.rise_s, o.overshoot_pct
+        );
+        // Sampling (10 ms) and the one-sample delay move the discrete loop's crossings by under a sample.
+        assert!((o.rise_s - want).abs() < TS, "rise {} vs {want}", o.rise_s);
         assert!(o.overshoot_pct < 1e-6);
         assert!(o.sse_mm < 1e-6);
     }

@@ -32,6 +32,15 @@ def runs(ctrl_fmu, plant_fmu):
     return out
 
 
+def two_pole_rise(zeta, wn):
+    """10–90 % rise time of the continuous step response with real poles −ωn (ζ ∓ √(ζ² − 1))."""
+    r = np.sqrt(zeta * zeta - 1.0)
+    p1, p2 = wn * (zeta - r), wn * (zeta + r)
+    t = np.linspace(0.0, 20.0 / p1, 400001)
+    y = 1.0 - (p2 * np.exp(-p1 * t) - p1 * np.exp(-p2 * t)) / (p2 - p1)
+    return t[np.argmax(y >= 0.9)] - t[np.argmax(y >= 0.1)]
+
+
 def exact_integrator(fmu):
     """The default model with its integrator root put exactly at z = 1 (a_3 = −1 − a_1 − a_2, so
     A(1) = 0), set in both FMUs. The identified A has that root a hair outside (1.0005): with the
@@ -78,8 +87,9 @@ def test_step_metrics_are_sane(runs, ctrl_fmu, step):
         r = runs[key, step]
         assert np.all(np.isfinite(r["y"])) and np.all(np.abs(r["u"]) <= u_max + 1e-12), key
         m = stepinfo(r["time"], r["y"], r_final=step)
-        # Moves towards the target, without overshoot beyond 5 % of the step.
-        assert m["yf"] >= 0.0 and np.max(r["y"]) <= step * 1.05 + 1e-12, (key, m)
+        # Gets most of the way (PP stalls in the dead band, a few mm short at most), without
+        # overshoot beyond 5 % of the step.
+        assert m["yf"] >= step - 0.01 and np.max(r["y"]) <= step * 1.05 + 1e-12, (key, m)
 
 
 @pytest.mark.parametrize("step", STEPS_M)
@@ -89,8 +99,10 @@ def test_dead_band_stall_and_its_compensation(stall_runs, step):
     ng = metrics["NGIDZ"]
     # On its own model, the inverse dead-zone cancels the nonlinearity: the linear design is reached.
     assert ng["sse_mm"] < 0.5, ng
-    # The default design (tuned on the virtual rig, ωn = 9.5 rad/s, ζ = 2) rises in about 0.4–1 s.
-    assert 0.05 < ng["rise_s"] < 1.5 and ng["settling_s"] < 3.0 and ng["overshoot_pct"] < 5.0, ng
+    # The default design (tuned on the virtual rig, ωn = 9.5 rad/s, ζ = 2) rises as the continuous
+    # two-pole response of those poles, to within a sample (10 ms).
+    want = two_pole_rise(2.0, 9.5)
+    assert abs(ng["rise_s"] - want) < 0.01 and ng["settling_s"] < 3.0 and ng["overshoot_pct"] < 5.0, (ng, want)
     pp, ff, ffw = metrics["PP"], metrics["FFIDZ"], metrics["FFIDZ-wide"]
     # PP stalls in the dead-zone short of the target.
     assert pp["sse_mm"] > 1.0 and pp["yf"] < step, pp
