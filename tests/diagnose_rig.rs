@@ -337,7 +337,7 @@ fn supply_pressure_sets_the_identified_air_spring() {
 /// mixed the dead zone's outputs (537 kPa at the start is already softer than the model's spring).
 /// At −5 kPa/s it is named on 1 of 6 (docs/diagnosis-on-the-rig.md).
 #[test]
-fn rich_model_supply_pressure_drift_is_named_and_measured() {
+fn rich_model_supply_pressure_drift_is_named_and_measured_on_half_the_seeds() {
     let cfg = pipe::rig_config();
     let rate_pa_s = -7000.0;
     let start_pa = cfg.supply_pa + rate_pa_s * pipe::RICH_WARMUP_S;
@@ -606,7 +606,7 @@ fn a_sensor_play_on_the_rig_widens_the_dead_band_by_about_the_play() {
 fn rig_dead_time_and_direction_asymmetry_together_are_both_named() {
     // 40 ms of delay and a 30 % weaker extension side (conductance 0.7: asymmetry
     // (0.7 − 1)/(0.7 + 1) = −0.176) at once. On every seed: no finding names a third effect and each
-    // finding improves the held-out fit; on at least 2 of 4 seeds both are named within tolerance
+    // finding improves the held-out fit; on at least 3 of 4 seeds both are named within tolerance
     // (4 of 4 today: 40 / 40 / 39 / 36 ms with −0.166 / −0.179 / −0.136 / −0.224): the delay ±5 ms,
     // the asymmetry ±36 % as in its own proof (±0.04 of −0.111), ±0.063. The asymmetry is found
     // first; a later finding must cut the residual by 20 %, which 30 ms of delay did on 2 of 8
@@ -641,5 +641,5 @@ fn rig_dead_time_and_direction_asymmetry_together_are_both_named() {
             both += 1;
         }
     }
-    assert!(both >= 2, "both effects named on {both} of 4 seeds, expected at least 2");
+    assert!(both >= 3, "both effects named on {both} of 4 seeds, expected at least 3");
 }
