@@ -4,6 +4,7 @@
 use std::path::Path;
 use std::process::Command;
 
+use epa::control::ControllerFile;
 use epa::recording::Recording;
 
 fn epa(args: &[&str]) -> (i32, String) {
@@ -97,10 +98,18 @@ fn a_designed_controller_runs_as_designed() {
     let from_model = steps(d, "m.csv", &["--model", &m, "--mode", "PP", "--steps", "random"]);
     assert_eq!(from_file.u, from_model.u);
     assert_eq!(from_file.y, from_model.y);
-    // Another design is another loop.
+    // Another design is another loop, and each recording's commands are its own file's control
+    // law: the file's controller, stepped by hand on the recorded r and y, gives the recorded u.
     ok(&["design", "--model", &m, "--mode", "PP", "--zeta", "1", "--wn", "20", "--out", &p(d, "fast.json")]);
     let fast = steps(d, "w.csv", &["--controller", &p(d, "fast.json"), "--steps", "random"]);
     assert_ne!(fast.u, from_file.u);
+    for (file, rec) in [("pp.json", &from_file), ("fast.json", &fast)] {
+        let mut ctrl = ControllerFile::load(Path::new(&p(d, file))).unwrap().controller().unwrap();
+        let r = rec.r.as_ref().expect("a step test records r");
+        for k in 0..rec.len() {
+            assert_eq!(ctrl.step(r[k], rec.y[k]), rec.u[k], "{file}: sample {k}");
+        }
+    }
 }
 
 #[test]
