@@ -28,6 +28,28 @@ pub enum RecordingError {
     Cell { file: String, line: usize, column: String, msg: String },
 }
 
+/// A row the CSV reader refused: a row with fewer or more fields than the header names the column
+/// it lacks or the count it has; anything else keeps the reader's own words.
+fn row_error(file: &str, names: &[String], fallback_line: usize, e: csv::Error) -> RecordingError {
+    let line = e.position().map_or(fallback_line, |p| p.line() as usize);
+    match e.kind() {
+        csv::ErrorKind::UnequalLengths { expected_len, len, .. } if (*len as usize) < names.len() => {
+            RecordingError::Cell {
+                file: file.into(),
+                line,
+                column: names[*len as usize].clone(),
+                msg: format!("missing: the row has {len} of the header's {expected_len} fields"),
+            }
+        }
+        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => RecordingError::Line {
+            file: file.into(),
+            line,
+            msg: format!("the row has {len} fields where the header `{}` names {expected_len}", names.join(",")),
+        },
+        _ => RecordingError::Line { file: file.into(), line, msg: e.to_string() },
+    }
+}
+
 impl Recording {
     /// A recording from sampled signals (time = k·ts).
     pub fn from_samples(ts: f64, r: Option<Vec<f64>>, u: Vec<f64>, y: Vec<f64>) -> Self {
@@ -106,8 +128,9 @@ impl Recording {
             extra: extra_idx.iter().map(|&i| (names[i].clone(), Vec::new())).collect(),
         };
         for (row, result) in rdr.records().enumerate() {
-            let line = row + 2; // header is line 1
-            let record = result.map_err(|e| RecordingError::Line { file: file.into(), line, msg: e.to_string() })?;
+            let fallback = row + 2; // header is line 1 (the reader skips blank lines)
+            let record = result.map_err(|e| row_error(file, &names, fallback, e))?;
+            let line = record.position().map_or(fallback, |p| p.line() as usize);
             let cell = |i: usize| -> Result<f64, RecordingError> {
                 let s = record.get(i).unwrap_or("");
                 let v: f64 = s.parse().map_err(|_| RecordingError::Cell {
@@ -237,6 +260,26 @@ mod tests {
         let t = csv_text(100).replacen("0.1,0.09983341664682815", "0.1,NaN", 1);
         let e = Recording::parse_csv(&t, "x.csv").unwrap_err().to_string();
         assert!(e.contains("line 3") && e.contains("`u`"), "{e}");
+    }
+
+    #[test]
+    fn short_and_long_rows_name_what_is_wrong() {
+        let mut lines: Vec<String> = csv_text(100).lines().map(str::to_string).collect();
+        let header = lines[0].clone();
+        let cut = lines[5].rsplit_once(',').unwrap().0.to_string();
+        lines[5] = cut;
+        let e = Recording::parse_csv(&lines.join("\n"), "x.csv").unwrap_err().to_string();
+        let last = header.rsplit(',').next().unwrap();
+        assert!(e.starts_with(&format!("x.csv, line 6, column `{last}`: missing")), "{e}");
+        let mut lines: Vec<String> = csv_text(100).lines().map(str::to_string).collect();
+        lines[7].push_str(",1");
+        let e = Recording::parse_csv(&lines.join("\n"), "x.csv").unwrap_err().to_string();
+        assert!(e.starts_with("x.csv, line 8: the row has 6 fields where the header"), "{e}");
+        // A blank line does not shift the line numbers.
+        let t = csv_text(100).replacen("\n0.02,", "\n\n0.02,", 1).replacen("0.1,0.09983341664682815", "0.1,NaN", 1);
+        let e = Recording::parse_csv(&t, "x.csv").unwrap_err().to_string();
+        let want = 1 + t.lines().position(|l| l.contains("NaN")).unwrap();
+        assert!(e.contains(&format!("line {want}, column")), "{e}");
     }
 
     #[test]
