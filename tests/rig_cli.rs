@@ -106,8 +106,9 @@ fn a_designed_controller_runs_as_designed() {
     for (file, rec) in [("pp.json", &from_file), ("fast.json", &fast)] {
         let mut ctrl = ControllerFile::load(Path::new(&p(d, file))).unwrap().controller().unwrap();
         let r = rec.r.as_ref().expect("a step test records r");
-        for k in 0..rec.len() {
-            assert_eq!(ctrl.step(r[k], rec.y[k]), rec.u[k], "{file}: sample {k}");
+        assert_eq!(r.len(), rec.len());
+        for (k, (&rk, (&yk, &uk))) in r.iter().zip(rec.y.iter().zip(&rec.u)).enumerate() {
+            assert_eq!(ctrl.step(rk, yk), uk, "{file}: sample {k}");
         }
     }
 }
