@@ -1,14 +1,20 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="EpaController" guid="{732c9ae9-0a46-b287-1bc9-2cff4690347a}" description="2-DOF pole-placement controller (RST) with dead-zone compensation (PP, NGIDZ, FFIDZ) for an electro-pneumatic positioning axis" version="0.1.0" generationTool="epa 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="EpaController" guid="{e02349a3-2fb1-30cb-99c8-a4acff5d92fa}" description="2-DOF pole-placement controller (RST) with dead-zone compensation (PP, NGIDZ, FFIDZ) for an electro-pneumatic positioning axis" version="0.1.0" generationTool="epa 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="EpaController" canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
       <BaseUnit m="1"/>
       <DisplayUnit name="mm" factor="1000.0"/>
     </Unit>
-    <Unit name="s"><BaseUnit s="1"/></Unit>
-    <Unit name="V"><BaseUnit kg="1" m="2" s="-3" A="-1"/></Unit>
-    <Unit name="kg"><BaseUnit kg="1"/></Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+    </Unit>
+    <Unit name="V">
+      <BaseUnit kg="1" m="2" s="-3" A="-1"/>
+    </Unit>
+    <Unit name="kg">
+      <BaseUnit kg="1"/>
+    </Unit>
     <Unit name="m/V">
       <BaseUnit kg="-1" m="-1" s="3" A="1"/>
       <DisplayUnit name="mm/V" factor="1000.0"/>
@@ -17,7 +23,9 @@
       <BaseUnit kg="1" m="1" s="-3" A="-1"/>
       <DisplayUnit name="V/mm" factor="0.001"/>
     </Unit>
-    <Unit name="rad/s"><BaseUnit s="-1" rad="1"/></Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+    </Unit>
   </UnitDefinitions>
   <TypeDefinitions>
     <SimpleType name="Mode" description="Dead-zone compensation of the pole-placement command">

@@ -1,14 +1,20 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="EpaPlant" guid="{8b823d8b-e61d-db16-8556-f1ee5ce87611}" description="Hammerstein model of an electro-pneumatic positioning axis: asymmetric valve dead-zone followed by an ARX model" version="0.1.0" generationTool="epa 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="EpaPlant" guid="{7b5ec480-5e21-05ba-ffe2-84a0b10ff911}" description="Hammerstein model of an electro-pneumatic positioning axis: asymmetric valve dead-zone followed by an ARX model" version="0.1.0" generationTool="epa 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="EpaPlant" canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
       <BaseUnit m="1"/>
       <DisplayUnit name="mm" factor="1000.0"/>
     </Unit>
-    <Unit name="s"><BaseUnit s="1"/></Unit>
-    <Unit name="V"><BaseUnit kg="1" m="2" s="-3" A="-1"/></Unit>
-    <Unit name="kg"><BaseUnit kg="1"/></Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+    </Unit>
+    <Unit name="V">
+      <BaseUnit kg="1" m="2" s="-3" A="-1"/>
+    </Unit>
+    <Unit name="kg">
+      <BaseUnit kg="1"/>
+    </Unit>
     <Unit name="m/V">
       <BaseUnit kg="-1" m="-1" s="3" A="1"/>
       <DisplayUnit name="mm/V" factor="1000.0"/>
@@ -17,7 +23,9 @@
       <BaseUnit kg="1" m="1" s="-3" A="-1"/>
       <DisplayUnit name="V/mm" factor="0.001"/>
     </Unit>
-    <Unit name="rad/s"><BaseUnit s="-1" rad="1"/></Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+    </Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logStatusWarning" description="Warnings: something looks wrong but the computation continues"/>

@@ -6,6 +6,10 @@
 //! default changes the GUID and a stale XML cannot instantiate the new binary.
 
 use std::fmt::Write;
+use std::io;
+
+use quick_xml::events::{BytesDecl, BytesText, Event};
+use quick_xml::Writer;
 
 use super::logger::CATEGORIES;
 use super::model::ModelInfo;
@@ -55,20 +59,9 @@ fn fnv1a64(bytes: &[u8], seed: u64) -> u64 {
     bytes.iter().fold(seed, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
-/// Escape text for an XML attribute or element.
+/// Escape text for an HTML attribute or element (the XML itself is escaped by its writer).
 pub fn esc(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&apos;"),
-            c => o.push(c),
-        }
-    }
-    o
+    quick_xml::escape::escape(s).into_owned()
 }
 
 /// A real number as XML text (shortest round-trip form; always parses back to the same f64).
@@ -112,40 +105,26 @@ fn start_text(v: &Variable) -> Option<String> {
     })
 }
 
-fn type_element(v: &Variable) -> String {
-    let mut attrs = String::new();
+/// The type element of a variable (`<Real unit=… start=…/>` and the like), written to `w`.
+fn type_element(w: &mut Writer<Vec<u8>>, v: &Variable) -> io::Result<()> {
+    let mut attrs: Vec<(&str, String)> = Vec::new();
     match &v.kind {
         Kind::Real { unit, display_unit, min, max } => {
-            if let Some(u) = unit {
-                write!(attrs, r#" unit="{}""#, esc(u)).ok();
-            }
-            if let Some(d) = display_unit {
-                write!(attrs, r#" displayUnit="{}""#, esc(d)).ok();
-            }
-            if let Some(m) = min {
-                write!(attrs, r#" min="{}""#, num(*m)).ok();
-            }
-            if let Some(m) = max {
-                write!(attrs, r#" max="{}""#, num(*m)).ok();
-            }
+            attrs.extend(unit.map(|u| ("unit", u.to_string())));
+            attrs.extend(display_unit.map(|d| ("displayUnit", d.to_string())));
+            attrs.extend(min.map(|m| ("min", num(m))));
+            attrs.extend(max.map(|m| ("max", num(m))));
         }
         Kind::Integer { min, max } => {
-            if let Some(m) = min {
-                write!(attrs, r#" min="{m}""#).ok();
-            }
-            if let Some(m) = max {
-                write!(attrs, r#" max="{m}""#).ok();
-            }
+            attrs.extend(min.map(|m| ("min", m.to_string())));
+            attrs.extend(max.map(|m| ("max", m.to_string())));
         }
-        Kind::Enumeration { type_name } => {
-            write!(attrs, r#" declaredType="{}""#, esc(type_name)).ok();
-        }
+        Kind::Enumeration { type_name } => attrs.push(("declaredType", type_name.to_string())),
         Kind::Boolean => {}
     }
-    if let Some(s) = start_text(v) {
-        write!(attrs, r#" start="{s}""#).ok();
-    }
-    format!("<{}{attrs}/>", v.kind.element())
+    attrs.extend(start_text(v).map(|s| ("start", s)));
+    w.create_element(v.kind.element()).with_attributes(attrs.iter().map(|(k, v)| (*k, v.as_str()))).write_empty()?;
+    Ok(())
 }
 
 /// 1-based ScalarVariable index of a value reference.
@@ -191,116 +170,145 @@ fn initial_deps(info: &ModelInfo, v: &Variable) -> Option<Vec<usize>> {
 }
 
 fn render(info: &ModelInfo, guid: &str) -> String {
-    let mut x = String::new();
-    let id = esc(info.identifier);
-    x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    writeln!(
-        x,
-        r#"<fmiModelDescription fmiVersion="2.0" modelName="{id}" guid="{}" description="{}" version="{}" generationTool="epa {}" variableNamingConvention="structured" numberOfEventIndicators="0">"#,
-        esc(guid),
-        esc(&info.description),
-        env!("CARGO_PKG_VERSION"),
-        env!("CARGO_PKG_VERSION"),
-    )
-    .ok();
-    // canHandleVariableCommunicationStepSize="false" on purpose (DESIGN.md §4: the step is Ts or a
-    // whole multiple): "true" invites masters to choose arbitrary steps, which are refused. That
-    // different multiples of Ts also work from step to step is documented, not advertised.
-    writeln!(
-        x,
-        r#"  <CoSimulation modelIdentifier="{id}" canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>"#
-    )
-    .ok();
+    let mut w = Writer::new_with_indent(Vec::new(), b' ', 2);
+    write_description(&mut w, info, guid).expect("writing XML to memory cannot fail");
+    let mut text = String::from_utf8(w.into_inner()).expect("the XML is written from UTF-8 text");
+    text.push('\n');
+    text
+}
 
-    x.push_str("  <UnitDefinitions>\n");
+fn write_description(w: &mut Writer<Vec<u8>>, info: &ModelInfo, guid: &str) -> io::Result<()> {
+    w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))?;
+    let version = env!("CARGO_PKG_VERSION");
+    let tool = format!("epa {version}");
+    w.create_element("fmiModelDescription")
+        .with_attributes([
+            ("fmiVersion", "2.0"),
+            ("modelName", info.identifier),
+            ("guid", guid),
+            ("description", info.description.as_str()),
+            ("version", version),
+            ("generationTool", tool.as_str()),
+            ("variableNamingConvention", "structured"),
+            ("numberOfEventIndicators", "0"),
+        ])
+        .write_inner_content(|w| {
+            // canHandleVariableCommunicationStepSize="false" on purpose (DESIGN.md §4: the step is Ts
+            // or a whole multiple): "true" invites masters to choose arbitrary steps, which are
+            // refused. That different multiples of Ts also work from step to step is documented, not
+            // advertised.
+            w.create_element("CoSimulation")
+                .with_attributes([
+                    ("modelIdentifier", info.identifier),
+                    ("canHandleVariableCommunicationStepSize", "false"),
+                    ("canInterpolateInputs", "false"),
+                    ("maxOutputDerivativeOrder", "0"),
+                    ("canRunAsynchronuously", "false"),
+                    ("canBeInstantiatedOnlyOncePerProcess", "false"),
+                    ("canNotUseMemoryManagementFunctions", "true"),
+                    ("canGetAndSetFMUstate", "true"),
+                    ("canSerializeFMUstate", "true"),
+                    ("providesDirectionalDerivative", "false"),
+                ])
+                .write_empty()?;
+            w.create_element("UnitDefinitions").write_inner_content(units)?;
+            if !info.enum_types.is_empty() {
+                w.create_element("TypeDefinitions").write_inner_content(|w| enum_types(w, info))?;
+            }
+            w.create_element("LogCategories").write_inner_content(|w| {
+                for (name, desc) in CATEGORIES {
+                    w.create_element("Category")
+                        .with_attributes([("name", *name), ("description", *desc)])
+                        .write_empty()?;
+                }
+                Ok(())
+            })?;
+            let de = &info.default_experiment;
+            let (start, stop, step) = (num(de.start_time), num(de.stop_time), num(de.step_size));
+            w.create_element("DefaultExperiment")
+                .with_attributes([("startTime", start.as_str()), ("stopTime", &stop), ("stepSize", &step)])
+                .write_empty()?;
+            w.create_element("ModelVariables").write_inner_content(|w| variables(w, info))?;
+            w.create_element("ModelStructure").write_inner_content(|w| structure(w, info))?;
+            Ok(())
+        })?;
+    Ok(())
+}
+
+fn units(w: &mut Writer<Vec<u8>>) -> io::Result<()> {
     for u in UNITS {
-        let mut base = String::new();
-        for (k, e) in [("kg", u.kg), ("m", u.m), ("s", u.s), ("A", u.a), ("rad", u.rad)] {
-            if e != 0 {
-                write!(base, r#" {k}="{e}""#).ok();
-            }
-        }
-        if u.display.is_empty() {
-            writeln!(x, r#"    <Unit name="{}"><BaseUnit{base}/></Unit>"#, esc(u.name)).ok();
-        } else {
-            writeln!(x, r#"    <Unit name="{}">"#, esc(u.name)).ok();
-            writeln!(x, "      <BaseUnit{base}/>").ok();
+        let exponents = [("kg", u.kg), ("m", u.m), ("s", u.s), ("A", u.a), ("rad", u.rad)];
+        let base: Vec<(&str, String)> =
+            exponents.iter().filter(|(_, e)| *e != 0).map(|(k, e)| (*k, e.to_string())).collect();
+        w.create_element("Unit").with_attribute(("name", u.name)).write_inner_content(|w| {
+            w.create_element("BaseUnit").with_attributes(base.iter().map(|(k, e)| (*k, e.as_str()))).write_empty()?;
             for (d, f) in u.display {
-                writeln!(x, r#"      <DisplayUnit name="{}" factor="{}"/>"#, esc(d), num(*f)).ok();
+                w.create_element("DisplayUnit").with_attributes([("name", *d), ("factor", &num(*f))]).write_empty()?;
             }
-            x.push_str("    </Unit>\n");
-        }
+            Ok(())
+        })?;
     }
-    x.push_str("  </UnitDefinitions>\n");
+    Ok(())
+}
 
-    if !info.enum_types.is_empty() {
-        x.push_str("  <TypeDefinitions>\n");
-        for t in &info.enum_types {
-            writeln!(x, r#"    <SimpleType name="{}" description="{}">"#, esc(t.name), esc(t.description)).ok();
-            x.push_str("      <Enumeration>\n");
-            for i in &t.items {
-                writeln!(
-                    x,
-                    r#"        <Item name="{}" value="{}" description="{}"/>"#,
-                    esc(i.name),
-                    i.value,
-                    esc(i.description)
-                )
-                .ok();
-            }
-            x.push_str("      </Enumeration>\n    </SimpleType>\n");
-        }
-        x.push_str("  </TypeDefinitions>\n");
+fn enum_types(w: &mut Writer<Vec<u8>>, info: &ModelInfo) -> io::Result<()> {
+    for t in &info.enum_types {
+        w.create_element("SimpleType")
+            .with_attributes([("name", t.name), ("description", t.description)])
+            .write_inner_content(|w| {
+                w.create_element("Enumeration").write_inner_content(|w| {
+                    for i in &t.items {
+                        let value = i.value.to_string();
+                        w.create_element("Item")
+                            .with_attributes([("name", i.name), ("value", &value), ("description", i.description)])
+                            .write_empty()?;
+                    }
+                    Ok(())
+                })?;
+                Ok(())
+            })?;
     }
+    Ok(())
+}
 
-    x.push_str("  <LogCategories>\n");
-    for (name, desc) in CATEGORIES {
-        writeln!(x, r#"    <Category name="{name}" description="{}"/>"#, esc(desc)).ok();
-    }
-    x.push_str("  </LogCategories>\n");
-
-    let de = &info.default_experiment;
-    writeln!(
-        x,
-        r#"  <DefaultExperiment startTime="{}" stopTime="{}" stepSize="{}"/>"#,
-        num(de.start_time),
-        num(de.stop_time),
-        num(de.step_size)
-    )
-    .ok();
-
-    x.push_str("  <ModelVariables>\n");
+fn variables(w: &mut Writer<Vec<u8>>, info: &ModelInfo) -> io::Result<()> {
     for (i, v) in info.variables.iter().enumerate() {
-        writeln!(x, "    <!-- {} -->", i + 1).ok();
-        let mut attrs = format!(
-            r#"name="{}" valueReference="{}" description="{}" causality="{}" variability="{}""#,
-            esc(&v.name),
-            v.vr,
-            esc(&v.description),
-            causality_attr(v.causality),
-            variability_attr(v.variability)
-        );
-        if let Some(init) = v.initial {
-            // `initial` is implied (and must be omitted) for inputs.
-            if v.causality != Causality::Input {
-                write!(attrs, r#" initial="{}""#, initial_attr(init)).ok();
-            }
+        w.write_event(Event::Comment(BytesText::new(&format!(" {} ", i + 1))))?;
+        let (vr, mut attrs) = (v.vr.to_string(), Vec::new());
+        attrs.extend([
+            ("name", v.name.as_str()),
+            ("valueReference", &vr),
+            ("description", &v.description),
+            ("causality", causality_attr(v.causality)),
+            ("variability", variability_attr(v.variability)),
+        ]);
+        // `initial` is implied (and must be omitted) for inputs.
+        if let Some(init) = v.initial.filter(|_| v.causality != Causality::Input) {
+            attrs.push(("initial", initial_attr(init)));
         }
-        writeln!(x, "    <ScalarVariable {attrs}>").ok();
-        writeln!(x, "      {}", type_element(v)).ok();
-        x.push_str("    </ScalarVariable>\n");
+        w.create_element("ScalarVariable").with_attributes(attrs).write_inner_content(|w| type_element(w, v))?;
     }
-    x.push_str("  </ModelVariables>\n");
+    Ok(())
+}
 
-    x.push_str("  <ModelStructure>\n");
+fn structure(w: &mut Writer<Vec<u8>>, info: &ModelInfo) -> io::Result<()> {
+    let unknown = |w: &mut Writer<Vec<u8>>, ix: usize, deps: Option<Vec<usize>>| -> io::Result<()> {
+        let (ix, deps) = (ix.to_string(), deps.map(|d| join(&d)));
+        let mut e = w.create_element("Unknown").with_attribute(("index", ix.as_str()));
+        if let Some(d) = &deps {
+            e = e.with_attribute(("dependencies", d.as_str()));
+        }
+        e.write_empty()?;
+        Ok(())
+    };
     let outputs: Vec<&Variable> = info.variables.iter().filter(|v| v.causality == Causality::Output).collect();
     if !outputs.is_empty() {
-        x.push_str("    <Outputs>\n");
-        for v in &outputs {
-            let ix = index_of(info, v.vr).unwrap_or(0);
-            writeln!(x, r#"      <Unknown index="{ix}" dependencies="{}"/>"#, join(&output_deps(info, v))).ok();
-        }
-        x.push_str("    </Outputs>\n");
+        w.create_element("Outputs").write_inner_content(|w| {
+            for v in &outputs {
+                unknown(w, index_of(info, v.vr).unwrap_or(0), Some(output_deps(info, v)))?;
+            }
+            Ok(())
+        })?;
     }
     let mut unknowns: Vec<(usize, &Variable)> = info
         .variables
@@ -314,18 +322,14 @@ fn render(info: &ModelInfo, guid: &str) -> String {
         .collect();
     unknowns.sort_by_key(|(i, _)| *i);
     if !unknowns.is_empty() {
-        x.push_str("    <InitialUnknowns>\n");
-        for (ix, v) in unknowns {
-            match initial_deps(info, v) {
-                None => writeln!(x, r#"      <Unknown index="{ix}"/>"#).ok(),
-                Some(d) => writeln!(x, r#"      <Unknown index="{ix}" dependencies="{}"/>"#, join(&d)).ok(),
-            };
-        }
-        x.push_str("    </InitialUnknowns>\n");
+        w.create_element("InitialUnknowns").write_inner_content(|w| {
+            for (ix, v) in unknowns {
+                unknown(w, ix, initial_deps(info, v))?;
+            }
+            Ok(())
+        })?;
     }
-    x.push_str("  </ModelStructure>\n");
-    x.push_str("</fmiModelDescription>\n");
-    x
+    Ok(())
 }
 
 /// documentation/index.html: the variables (from the same table) and the timing semantics.
