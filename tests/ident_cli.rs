@@ -254,3 +254,29 @@ fn simulate_refuses_what_it_cannot_do() {
     assert_eq!(run(&good, &["--horizon", "0"]).status.code(), Some(2));
     assert!(!out.exists());
 }
+
+#[test]
+fn pso_coefficients_are_settable_and_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, _) = good_csv(dir.path());
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec!["identify", "--recording", csv.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        (epa(&args), out)
+    };
+    let (o, default) = run("default.json", &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // A less damped swarm (another textbook setting) still finds the truth, by another path.
+    let (o, other) = run("other.json", &["--inertia", "0.6", "--c1", "1.7", "--c2", "1.7"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (mf, t) = (ModelFile::load(&other).unwrap(), truth());
+    assert!((mf.deadzone.b_l - t.deadzone.b_l).abs() < 0.05 && (mf.deadzone.b_r - t.deadzone.b_r).abs() < 0.05);
+    assert_ne!(std::fs::read(&other).unwrap(), std::fs::read(&default).unwrap(), "the coefficients reach the swarm");
+    for (flag, name) in [("--inertia", "inertia w"), ("--c1", "c1"), ("--c2", "c2")] {
+        let (o, out) = run("bad.json", &[flag, "-1"]);
+        assert_eq!(o.status.code(), Some(2), "{flag}: {}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("PSO {name} must be finite and ≥ 0")), "{flag}: {}", stderr(&o));
+        assert!(!out.exists());
+    }
+}

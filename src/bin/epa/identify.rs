@@ -35,6 +35,15 @@ pub struct Args {
     /// PSO iterations.
     #[arg(long, default_value_t = 100)]
     iterations: usize,
+    /// PSO inertia weight w (default: Clerc and Kennedy's constriction, 0.7298).
+    #[arg(long)]
+    inertia: Option<f64>,
+    /// PSO cognitive coefficient c1, the pull to a particle's own best (default 1.49618).
+    #[arg(long)]
+    c1: Option<f64>,
+    /// PSO social coefficient c2, the pull to the swarm's best (default 1.49618).
+    #[arg(long)]
+    c2: Option<f64>,
     /// Fraction of the recording used for fitting (the rest validates).
     #[arg(long, default_value_t = 0.7)]
     fit_fraction: f64,
@@ -75,6 +84,9 @@ pub fn run(a: Args) -> CliResult {
     cfg.pso.seed = a.seed;
     cfg.pso.particles = a.particles;
     cfg.pso.iterations = a.iterations;
+    cfg.pso.inertia = a.inertia.unwrap_or(cfg.pso.inertia);
+    cfg.pso.c1 = a.c1.unwrap_or(cfg.pso.c1);
+    cfg.pso.c2 = a.c2.unwrap_or(cfg.pso.c2);
     if let Some(k) = a.cost_horizon {
         cfg.cost = PredictionCost::KStep(k);
         cfg.pso.parallel = true; // a prediction pass per candidate: worth the threads
