@@ -28,10 +28,38 @@ pub enum RecordingError {
     Cell { file: String, line: usize, column: String, msg: String },
 }
 
+/// Line numbers from byte offsets into the text. The CSV reader's own line count is off after a
+/// blank line and, for `\r\n` files, by one on every row (it takes a record's position before
+/// it consumes the `\n` that ended the one before), so a record's line is counted here: from its
+/// byte offset, past any line breaks there, to its first character. Offsets come in increasing
+/// order, so the count runs once over the text.
+struct LineCounter<'t> {
+    text: &'t [u8],
+    at: usize,
+    line: usize,
+}
+
+impl<'t> LineCounter<'t> {
+    fn new(text: &'t str) -> Self {
+        LineCounter { text: text.as_bytes(), at: 0, line: 1 }
+    }
+
+    fn line_at(&mut self, byte: u64) -> usize {
+        let mut b = (byte as usize).min(self.text.len());
+        while b < self.text.len() && matches!(self.text[b], b'\r' | b'\n') {
+            b += 1;
+        }
+        if b >= self.at {
+            self.line += self.text[self.at..b].iter().filter(|&&c| c == b'\n').count();
+            self.at = b;
+        }
+        self.line
+    }
+}
+
 /// A row the CSV reader refused: a row with fewer or more fields than the header names the column
 /// it lacks or the count it has; anything else keeps the reader's own words.
-fn row_error(file: &str, names: &[String], fallback_line: usize, e: csv::Error) -> RecordingError {
-    let line = e.position().map_or(fallback_line, |p| p.line() as usize);
+fn row_error(file: &str, names: &[String], line: usize, e: csv::Error) -> RecordingError {
     match e.kind() {
         csv::ErrorKind::UnequalLengths { expected_len, len, .. } if (*len as usize) < names.len() => {
             RecordingError::Cell {
@@ -127,10 +155,17 @@ impl Recording {
             y: Vec::new(),
             extra: extra_idx.iter().map(|&i| (names[i].clone(), Vec::new())).collect(),
         };
+        let mut lines = LineCounter::new(text);
+        let mut row_lines = Vec::new();
         for (row, result) in rdr.records().enumerate() {
             let fallback = row + 2; // header is line 1 (the reader skips blank lines)
-            let record = result.map_err(|e| row_error(file, &names, fallback, e))?;
-            let line = record.position().map_or(fallback, |p| p.line() as usize);
+            let mut line_of = |p: Option<&csv::Position>| p.map_or(fallback, |p| lines.line_at(p.byte()));
+            let record = match result {
+                Ok(r) => r,
+                Err(e) => return Err(row_error(file, &names, line_of(e.position()), e)),
+            };
+            let line = line_of(record.position());
+            row_lines.push(line);
             let cell = |i: usize| -> Result<f64, RecordingError> {
                 let s = record.get(i).unwrap_or("");
                 let v: f64 = s.parse().map_err(|_| RecordingError::Cell {
@@ -168,11 +203,12 @@ impl Recording {
                 });
             }
         }
-        rec.check_sampling(file)?;
+        rec.check_sampling(file, &row_lines)?;
         Ok(rec)
     }
 
-    fn check_sampling(&self, file: &str) -> Result<(), RecordingError> {
+    /// `lines[k]`: the text line of sample k, for the error.
+    fn check_sampling(&self, file: &str, lines: &[usize]) -> Result<(), RecordingError> {
         if self.len() < MIN_SAMPLES {
             return Err(RecordingError::File {
                 file: file.into(),
@@ -185,7 +221,7 @@ impl Recording {
             if (d - ts).abs() > SAMPLING_TOLERANCE * ts {
                 return Err(RecordingError::Cell {
                     file: file.into(),
-                    line: k + 3,
+                    line: lines.get(k + 1).copied().unwrap_or(k + 3),
                     column: "time".into(),
                     msg: format!("irregular sampling: step {d:.6} s where the recording's period is {ts:.6} s"),
                 });
@@ -275,11 +311,38 @@ mod tests {
         lines[7].push_str(",1");
         let e = Recording::parse_csv(&lines.join("\n"), "x.csv").unwrap_err().to_string();
         assert!(e.starts_with("x.csv, line 8: the row has 6 fields where the header"), "{e}");
-        // A blank line does not shift the line numbers.
-        let t = csv_text(100).replacen("\n0.02,", "\n\n0.02,", 1).replacen("0.1,0.09983341664682815", "0.1,NaN", 1);
+    }
+
+    /// The line of `needle` in `text`, counted by hand (1-based; `str::lines` takes `\r\n` too).
+    fn line_of(text: &str, needle: &str) -> usize {
+        1 + text.lines().position(|l| l.contains(needle)).unwrap()
+    }
+
+    #[test]
+    fn line_numbers_hold_after_blank_lines_and_with_crlf() {
+        // Row k = 20 is `0.2,…`; the bad value goes on the row right after a blank line, then on
+        // a later one, then as an irregular time step after the blank.
+        let blank = csv_text(100).replacen("\n0.2,", "\n\n0.2,", 1);
+        for (what, t) in [
+            ("right after the blank", blank.replacen("\n0.2,0.1,", "\n0.2,NaN,", 1)),
+            ("after the blank", blank.replacen("\n0.3,0.1,", "\n0.3,NaN,", 1)),
+            ("CRLF", csv_text(100).replace('\n', "\r\n").replacen("\n0.3,0.1,", "\n0.3,NaN,", 1)),
+            ("CRLF after a blank", blank.replace('\n', "\r\n").replacen("\n0.2,0.1,", "\n0.2,NaN,", 1)),
+        ] {
+            let e = Recording::parse_csv(&t, "x.csv").unwrap_err().to_string();
+            let want = line_of(&t, "NaN");
+            assert!(e.starts_with(&format!("x.csv, line {want}, column `r`:")), "{what}: want line {want}: {e}");
+        }
+        let t = blank.replacen("\n0.3,", "\n0.303,", 1);
         let e = Recording::parse_csv(&t, "x.csv").unwrap_err().to_string();
-        let want = 1 + t.lines().position(|l| l.contains("NaN")).unwrap();
-        assert!(e.contains(&format!("line {want}, column")), "{e}");
+        let want = line_of(&t, "0.303,");
+        assert!(e.starts_with(&format!("x.csv, line {want}, column `time`: irregular")), "{e}");
+        let mut short: Vec<&str> = blank.split('\n').collect();
+        let k = short.iter().position(|l| l.starts_with("0.2,")).unwrap();
+        short[k] = "0.2,0.1";
+        let t = short.join("\r\n");
+        let e = Recording::parse_csv(&t, "x.csv").unwrap_err().to_string();
+        assert!(e.starts_with(&format!("x.csv, line {}, column `u`: missing", k + 1)), "{e}");
     }
 
     #[test]
