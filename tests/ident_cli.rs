@@ -277,6 +277,7 @@ fn pso_coefficients_are_settable_and_checked() {
         let (o, out) = run("bad.json", &[flag, "-1"]);
         assert_eq!(o.status.code(), Some(2), "{flag}: {}", stderr(&o));
         assert!(stderr(&o).contains(&format!("PSO {name} must be finite and ≥ 0")), "{flag}: {}", stderr(&o));
+        assert!(!stderr(&o).contains(csv.to_str().unwrap()), "a setting is not the recording's fault: {}", stderr(&o));
         assert!(!out.exists());
     }
 }

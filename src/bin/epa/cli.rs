@@ -46,7 +46,8 @@ pub fn output_file(flag: &str, path: &std::path::Path) -> CliResult {
     epa::fsio::check_output_file(path).map_err(|e| CliError::input(anyhow::anyhow!("{flag} {e}")))
 }
 
-/// An output directory that is (inside) an existing file is a usage error, found before any work.
+/// An output directory that is (inside) an existing file, or that cannot be created or written in,
+/// is a usage error, found before any work.
 pub fn output_dir(path: &std::path::Path) -> CliResult {
     epa::fsio::check_output_dir(path).map_err(|e| CliError::input(anyhow::anyhow!("--out {e}")))
 }

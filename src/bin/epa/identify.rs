@@ -98,7 +98,8 @@ pub fn run(a: Args) -> CliResult {
     };
     let file = a.recording.display().to_string();
     let id = identify(&rec, &cfg).map_err(|e| {
-        let err = anyhow!("{file}: {e}");
+        // A setting out of range is the flags' fault, not the recording's: no file name on it.
+        let err = if matches!(e, epa::ident::IdentError::Config(_)) { anyhow!("{e}") } else { anyhow!("{file}: {e}") };
         if e.is_input() {
             CliError::Input(err)
         } else {
