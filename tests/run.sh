@@ -25,7 +25,8 @@ echo "== FMUs"
 
 echo "== Rust co-simulation master and DAQ host on the built FMUs"
 cargo test --locked --test cosim_epa -- --ignored
-cargo test --locked --test daq_fmu -- --ignored
+# One at a time: the 10 s real-time run over UDP must not share the 2 cores with the other runs.
+cargo test --locked --test daq_fmu -- --ignored --test-threads=1
 
 echo "== FMU tests (fmpy)"
 if ls tests/python/test_*.py >/dev/null 2>&1; then
