@@ -207,8 +207,11 @@ pub fn check_output_file(path: &Path) -> Result<(), String> {
 /// its path is an existing file, no file can be created in it, or (when it does not exist yet) it
 /// cannot be created in the nearest directory that does exist.
 pub fn check_output_dir(path: &Path) -> Result<(), String> {
+    // Without a trailing `/`: `a-file/` names the file `a-file` here (a stat of it with the slash
+    // fails, so the file would go unseen).
+    let normal: std::path::PathBuf = path.components().collect();
     let mut nearest = None;
-    let mut p = Some(path);
+    let mut p = Some(normal.as_path());
     while let Some(d) = p.filter(|d| !d.as_os_str().is_empty()) {
         if d.exists() && !d.is_dir() {
             return Err(format!("{}: {} is a file, not a directory", path.display(), d.display()));
@@ -219,7 +222,7 @@ pub fn check_output_dir(path: &Path) -> Result<(), String> {
         p = d.parent();
     }
     let nearest = nearest.unwrap_or(Path::new("."));
-    if nearest == path {
+    if nearest == normal {
         tempfile::tempfile_in(path)
             .map(|_| ())
             .map_err(|e| format!("{}: no file can be created in it: {e}", path.display()))

@@ -39,6 +39,7 @@ fn outputs_that_cannot_be_written_are_usage_errors() {
     }
     refused(&["diagnose", "--model", s(&model), "--recording", s(&rec), "--out", s(&file)], "is a file");
     refused(&["experiment", "--out", s(&inside_file)], "is a file");
+    refused(&["experiment", "--out", &format!("{}/", s(&file))], "is a file");
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "x", "the file in the way is untouched");
     // A directory nothing can be made in, even by root: /proc.
     #[cfg(target_os = "linux")]
