@@ -1,5 +1,5 @@
 //! The exported C API against the official FMI 2.0 headers (shipped in the fmi-rs crate sources):
-//! a cbindgen header of src/fmi/ffi.rs is compiled with gcc together with fmi2Functions.h, so any
+//! a cbindgen header of src/fmi/ffi/ is compiled with gcc together with fmi2Functions.h, so any
 //! signature mismatch is a "conflicting types" error; every common and Co-Simulation function of the
 //! official header must be there; and a small C host, linked against the built libepa.so, runs the
 //! plant FMU with a real variadic logger and checks that misuse is reported through it.
@@ -41,12 +41,15 @@ fn generate_header(out: &Path) {
         ("StatusKindArg".to_string(), "fmi2StatusKind".to_string()),
     ]);
     config.include_guard = Some("EPA_FMI2_EXPORTS_H".into());
-    cbindgen::Builder::new()
-        .with_config(config)
-        .with_src(manifest_dir().join("src/fmi/ffi.rs"))
-        .generate()
-        .expect("cbindgen generates the header")
-        .write_to_file(out);
+    let mut builder = cbindgen::Builder::new().with_config(config);
+    let dir = manifest_dir().join("src/fmi/ffi");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    assert!(files.len() > 1, "{}: the exported functions' files", dir.display());
+    for f in files.iter().filter(|f| f.extension().is_some_and(|e| e == "rs")) {
+        builder = builder.with_src(f);
+    }
+    builder.generate().expect("cbindgen generates the header").write_to_file(out);
 }
 
 fn gcc(args: &[&str]) -> std::process::Output {

@@ -1,6 +1,6 @@
 //! One FMU instance, generic over its model: the state machine, every argument check, the
 //! communication-point and step-size rules, lazy output evaluation and the FMU state. Pure Rust
-//! (no raw pointers), so it is unit-tested directly; `ffi.rs` only converts C arguments.
+//! (no raw pointers), so it is unit-tested directly; `ffi` only converts C arguments.
 //!
 //! Every failure is logged as `"<function>: <reason>"` through the host's logger, returns
 //! fmi2Error and moves the instance to the `error` state (standard §2.1.3: after fmi2Error the
