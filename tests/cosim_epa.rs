@@ -2,6 +2,8 @@
 //! (DESIGN.md §4 timing). Needs the FMUs: run `./fmu-build/build.sh`, then
 //! `cargo test --test cosim_epa -- --ignored` (EPA_FMU_DIR overrides target/fmu).
 
+#[path = "../benches/c_fmu/mod.rs"]
+mod c_fmu;
 #[path = "../benches/c_fmu/epa_native.rs"]
 mod epa_native;
 
@@ -10,6 +12,7 @@ use std::path::PathBuf;
 use approx::assert_abs_diff_eq;
 use epa::control::{closed_loop, step_reference};
 use epa::cosim::{Fmu, Master, MasterConfig, Scheme, Signal};
+use epa::model::Plant;
 
 fn fmu_dir() -> PathBuf {
     std::env::var_os("EPA_FMU_DIR")
@@ -57,4 +60,93 @@ fn epa_loop_through_fmi_matches_the_native_loop() {
     // The loop is live: y moved towards the reference (how close it gets is the design's
     // business, checked where the controller is tested, not here).
     assert!(rows[r.len() - 1][3] > 0.25 * d, "y(end) = {}", rows[r.len() - 1][3]);
+}
+
+/// The native plant behind a valve spool lag τ u̇ = u_cmd − u, discretised exactly for a command
+/// held over Ts: the plant is driven by the spool's value at t_k, then the spool moves towards
+/// the new command (the valve's output is a state, no feedthrough).
+struct BehindSpoolLag<P> {
+    plant: P,
+    spool: f64,
+    decay: f64,
+}
+
+impl<P: Plant> Plant for BehindSpoolLag<P> {
+    fn output(&self) -> f64 {
+        self.plant.output()
+    }
+    fn step(&mut self, u_cmd: f64) {
+        self.plant.step(self.spool);
+        self.spool = u_cmd + (self.spool - u_cmd) * self.decay;
+    }
+    fn ts(&self) -> f64 {
+        self.plant.ts()
+    }
+}
+
+/// Where `y` first reaches `level`, in samples (linear interpolation between samples).
+fn crossing(y: &[f64], level: f64) -> f64 {
+    let k = y.iter().position(|&v| v >= level).expect("y reaches the level");
+    k as f64 - 1.0 + (level - y[k - 1]) / (y[k] - y[k - 1])
+}
+
+/// A valve FMU from another toolchain between the Epa FMUs (how a vendor's valve model joins
+/// the loop): EpaController.u → CValve.u_cmd, CValve.u → EpaPlant.u, CValve on its own 1 ms
+/// step. The FMI loop must equal the native loop with the exactly discretised lag.
+#[test]
+#[ignore = "needs target/fmu/EpaController.fmu and EpaPlant.fmu from ./fmu-build/build.sh"]
+fn a_vendor_valve_fmu_between_the_epa_fmus_matches_the_native_loop_with_the_lag() {
+    let dir = fmu_dir();
+    let tmp = tempfile::tempdir().unwrap();
+    let valve = Fmu::load(c_fmu::build_fmu(tmp.path(), c_fmu::VALVE).unwrap()).unwrap();
+    let ctrl = Fmu::load(dir.join("EpaController.fmu")).unwrap();
+    let plant = Fmu::load(dir.join("EpaPlant.fmu")).unwrap();
+    let (d, t_step, stop) = (0.1, 0.5, 3.0);
+    let mut crossings = Vec::new();
+    for tau in [0.0, 0.005, 0.02] {
+        let (mut native_ctrl, native_plant) = epa_native::native_pair(ctrl.info(), plant.info()).unwrap();
+        let ts = native_ctrl.ts();
+        let cfg = MasterConfig {
+            connections: vec![
+                "EpaPlant.y -> EpaController.y".parse().unwrap(),
+                "EpaController.u -> CValve.u_cmd".parse().unwrap(),
+                "CValve.u -> EpaPlant.u".parse().unwrap(),
+            ],
+            inputs: vec![("EpaController.r".parse().unwrap(), Signal::step(0.0, d, t_step))],
+            parameters: vec![("CValve.tau".parse().unwrap(), tau.to_string())],
+            stop: Some(stop),
+            step: Some(ts),
+            scheme: Scheme::GaussSeidel,
+            ..Default::default()
+        };
+        let instances = vec![
+            ctrl.instantiate("EpaController").unwrap(),
+            valve.instantiate("CValve").unwrap(),
+            plant.instantiate("EpaPlant").unwrap(),
+        ];
+        let mut m = Master::new(instances, &cfg).unwrap();
+        assert_eq!(m.evaluation_order(), ["CValve", "EpaPlant", "EpaController"]);
+        let mut rows = Vec::new();
+        m.run(|r| rows.push(r.to_vec())).unwrap();
+        let cols = m.columns();
+        let col = |name: &str| cols.iter().position(|c| c == name).unwrap_or_else(|| panic!("{name} in {cols:?}"));
+        let (cu, cy) = (col("EpaController.u"), col("y"));
+
+        let r = step_reference(ts, 0.0, d, t_step, stop);
+        let decay = if tau > 0.0 { (-ts / tau).exp() } else { 0.0 };
+        let mut lagged = BehindSpoolLag { plant: native_plant, spool: 0.0, decay };
+        let native = closed_loop(&mut lagged, &mut native_ctrl, &r);
+        for (k, row) in rows.iter().take(r.len()).enumerate() {
+            assert_abs_diff_eq!(row[cy], native.y[k], epsilon = 1e-12);
+            assert_abs_diff_eq!(row[cu], native.u[k], epsilon = 1e-9);
+        }
+        assert_eq!(rows.len(), r.len() + 1);
+        crossings.push(crossing(&native.y, d / 2.0) * ts);
+    }
+    // A slower spool delays the response, but by less than its time constant: at low
+    // frequency a lag is a delay of τ, and the feedback makes up part of it.
+    for (tau, t) in [(0.005, crossings[1]), (0.02, crossings[2])] {
+        let shift = t - crossings[0];
+        assert!(shift > 0.0 && shift < tau, "tau {tau}: 50 % crossing {t} s, {shift} s after tau = 0");
+    }
 }

@@ -1,4 +1,4 @@
-/* Minimal FMI 2.0 Co-Simulation glue shared by the two C test FMUs (CPlant, CController).
+/* Minimal FMI 2.0 Co-Simulation glue shared by the C test FMUs (CPlant, CController, CValve).
  *
  * A model file defines MODEL_GUID, N_REAL, N_INT, N_BOOL, includes this header, then
  * implements the four model hooks declared below. Variables live in one array per type,

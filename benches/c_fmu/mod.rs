@@ -1,4 +1,4 @@
-//! Builds the minimal C FMUs (CPlant, CController) with gcc from the official FMI 2.0 headers
+//! Builds the minimal C FMUs (CPlant, CController, CValve) with gcc from the official FMI 2.0 headers
 //! shipped in the fmi-rs crate sources, and packs them as `.fmu` archives. Shared by
 //! `benches/fmi_step.rs` and `tests/cosim_*.rs` (included there with `#[path]`).
 #![allow(dead_code)]
@@ -72,9 +72,11 @@ pub fn pack(out: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), String> {
     Ok(())
 }
 
-/// The model descriptions and C files of the two FMUs.
+/// The model identifiers, C files and model descriptions of the FMUs.
 pub const PLANT: (&str, &str, &str) = ("CPlant", "plant.c", "CPlant.xml");
 pub const CONTROLLER: (&str, &str, &str) = ("CController", "controller.c", "CController.xml");
+/// A valve spool lag with its own internal step: the stand-in for a vendor valve FMU.
+pub const VALVE: (&str, &str, &str) = ("CValve", "valve.c", "CValve.xml");
 
 /// Builds `<id>.fmu` in `dir`; `edit_xml` may change the model description (e.g. its GUID).
 pub fn build_fmu_with(
