@@ -14,6 +14,7 @@ pub mod logger;
 pub mod model;
 pub mod state;
 pub mod variables;
+mod vr_table;
 pub mod xml;
 
 pub use instance::{Fmu, Instance};
