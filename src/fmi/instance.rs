@@ -23,6 +23,11 @@ use super::xml;
 /// instance's time: masters accumulate t += h and the last step of a run is often off by rounding.
 pub const TIME_TOLERANCE_TS: f64 = 1e-3;
 
+/// The most samples one fmi2DoStep takes (11.6 days at Ts = 10 ms, about a second of compute): a
+/// longer step is refused at once rather than leaving the host waiting for hours on a call it
+/// cannot cancel (a step of 1e9 s would be 1e11 samples).
+pub const MAX_SAMPLES_PER_STEP: u64 = 100_000_000;
+
 /// A reason to refuse a call (logged, then fmi2Error).
 type Fail = String;
 
@@ -475,6 +480,12 @@ impl<M: FmuModel> Instance<M> {
             return Err(format!(
                 "communicationStepSize = {h} s is not a whole multiple of the sample period Ts = {ts} s \
                  (this is a discrete block: use Ts or k·Ts)"
+            ));
+        }
+        if n > MAX_SAMPLES_PER_STEP as f64 {
+            return Err(format!(
+                "communicationStepSize = {h} s is {n:.3e} samples of Ts = {ts} s; one step takes at most \
+                 {MAX_SAMPLES_PER_STEP} (step in parts)"
             ));
         }
         if let Some(stop) = self.core.stop_time {

@@ -193,6 +193,20 @@ fn step_that_is_not_a_multiple_of_ts_is_refused() {
     assert_eq!(i.model_state(), ModelState::Error);
 }
 
+/// A step of 1e9 s is 1e10 samples of 0.1 s: refused at once, not computed for an hour. The
+/// longest accepted step is MAX_SAMPLES_PER_STEP samples (not run here: a second of compute).
+#[test]
+fn a_step_of_more_samples_than_the_cap_is_refused_at_once() {
+    let (mut i, s) = running();
+    let just_over = (instance::MAX_SAMPLES_PER_STEP + 1) as f64 * 0.1;
+    assert_eq!(i.do_step(0.0, just_over), fmi2Status::Error);
+    assert!(last_error(&s).contains("step in parts"));
+    let (mut i, s) = running();
+    assert_eq!(i.do_step(0.0, 1e9), fmi2Status::Error);
+    let m = last_error(&s);
+    assert!(m.starts_with("fmi2DoStep:") && m.contains("1.000e10 samples") && m.contains("step in parts"), "{m}");
+}
+
 #[test]
 fn zero_negative_and_nan_steps_are_refused() {
     for (t, h) in [(0.0, 0.0), (0.0, -0.1), (f64::NAN, 0.1), (0.0, f64::INFINITY)] {
