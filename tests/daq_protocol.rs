@@ -77,3 +77,45 @@ fn rejects_malformed_datagrams() {
     bad[4] = 9;
     assert!(Frame::decode(&bad).unwrap_err().to_string().contains("version 9"));
 }
+
+/// Seeded random datagrams (damaged good frames, and noise of any length): decoding never
+/// panics, a datagram it accepts re-encodes to the very same bytes (no field dropped, NaN
+/// payloads kept), and one it refuses breaks a rule of the layout: size, magic, version, kind or
+/// length field.
+#[test]
+fn random_datagrams_decode_exactly_or_break_a_layout_rule() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let good = hand_written_command();
+    let (mut accepted, mut refused) = (0, 0);
+    for _ in 0..100_000 {
+        let bytes: Vec<u8> = if rng.gen_bool(0.8) {
+            let mut b = good.clone();
+            for _ in 0..rng.gen_range(1..=3) {
+                // mostly the payload, sometimes the header
+                let i = if rng.gen_bool(0.7) { rng.gen_range(8..FRAME_LEN) } else { rng.gen_range(0..8) };
+                b[i] = rng.gen();
+            }
+            b
+        } else {
+            let n = if rng.gen_bool(0.5) { FRAME_LEN } else { rng.gen_range(0..64) };
+            (0..n).map(|_| rng.gen()).collect()
+        };
+        match Frame::decode(&bytes) {
+            Ok(f) => {
+                assert_eq!(f.encode().as_slice(), bytes.as_slice());
+                accepted += 1;
+            }
+            Err(e) => {
+                let broken = bytes.len() != FRAME_LEN
+                    || bytes[0..4] != MAGIC
+                    || bytes[4] != VERSION
+                    || !matches!(bytes[5], 1 | 2)
+                    || u16::from_le_bytes([bytes[6], bytes[7]]) as usize != FRAME_LEN;
+                assert!(broken, "refused a well-formed datagram ({e}): {bytes:?}");
+                refused += 1;
+            }
+        }
+    }
+    assert!(accepted > 30_000 && refused > 30_000, "accepted {accepted}, refused {refused}");
+}
