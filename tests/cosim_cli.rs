@@ -185,60 +185,73 @@ fn a_failed_run_leaves_the_existing_output_as_it_was() {
 /// co-simulation: CValve (a spool lag τ u̇ = u_cmd − u on its own 1 ms step, output a state)
 /// between the P controller and the integrator. Its default step differs from the others', so
 /// the master asks for `--step`; with it, the loop follows the recurrence of the exact
-/// zero-order-hold discretisation: x(k+1) = u(k) + (x(k) − u(k)) e^(−Ts/τ), y(k+1) = y(k) + b x(k).
+/// zero-order-hold discretisation: x(k+1) = u(k) + (x(k) − u(k)) e^(−Ts/τ), y(k+1) = y(k) + b x(k)
+/// (τ = 0: the valve passes the command on one sample later). A negative τ is refused.
 #[test]
 fn a_valve_fmu_with_its_own_step_joins_the_loop() {
     let d = tempfile::tempdir().unwrap();
     c_fmu::build_pair(d.path()).unwrap();
     c_fmu::build_fmu(d.path(), c_fmu::VALVE).unwrap();
-    let mut args = vec![
-        "cosim",
-        "--fmu",
-        "CController.fmu",
-        "--fmu",
-        "CValve.fmu",
-        "--fmu",
-        "CPlant.fmu",
-        "--connect",
-        "CPlant.y=CController.y",
-        "--connect",
-        "CController.u=CValve.u_cmd",
-        "--connect",
-        "CValve.u=CPlant.u",
-        "--input",
-        "CController.r=step:0.1@0.5",
-        "--param",
-        "CController.Kp=0.6",
-        "--param",
-        "CValve.tau=0.02",
-        "--stop",
-        "3",
-    ];
-    let o = epa(&args, d.path());
+    let args = |tau: &'static str, extra: &[&'static str]| {
+        let mut v = vec![
+            "cosim",
+            "--fmu",
+            "CController.fmu",
+            "--fmu",
+            "CValve.fmu",
+            "--fmu",
+            "CPlant.fmu",
+            "--connect",
+            "CPlant.y=CController.y",
+            "--connect",
+            "CController.u=CValve.u_cmd",
+            "--connect",
+            "CValve.u=CPlant.u",
+            "--input",
+            "CController.r=step:0.1@0.5",
+            "--param",
+            "CController.Kp=0.6",
+            "--param",
+            tau,
+            "--stop",
+            "3",
+        ];
+        v.extend_from_slice(extra);
+        v
+    };
+    let o = epa(&args("CValve.tau=0.02", &[]), d.path());
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("CValve has 0.001 s): give --step"), "{}", stderr(&o));
+    let o = epa(&args("CValve.tau=-0.01", &["--step", "0.01", "--out", "bad.csv"]), d.path());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o)); // a parameter the FMU refuses: input error
+    assert!(stderr(&o).contains("tau must be >= 0, got -0.01"), "{}", stderr(&o));
 
-    args.extend(["--step", "0.01", "--out", "loop.csv"]);
-    let o = epa(&args, d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("order CValve -> CPlant -> CController"), "{}", stderr(&o));
-    let mut rd = csv::Reader::from_path(d.path().join("loop.csv")).unwrap();
-    assert_eq!(rd.headers().unwrap().iter().collect::<Vec<_>>(), ["time", "r", "CController.u", "CValve.u", "y"]);
-    let rows: Vec<Vec<f64>> = rd.records().map(|r| r.unwrap().iter().map(|x| x.parse().unwrap()).collect()).collect();
-    assert_eq!(rows.len(), 301);
+    let mut peaks = Vec::new();
+    for (param, tau) in [("CValve.tau=0.02", 0.02), ("CValve.tau=0", 0.0)] {
+        let o = epa(&args(param, &["--step", "0.01", "--out", "loop.csv"]), d.path());
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stderr(&o).contains("order CValve -> CPlant -> CController"), "{}", stderr(&o));
+        let mut rd = csv::Reader::from_path(d.path().join("loop.csv")).unwrap();
+        assert_eq!(rd.headers().unwrap().iter().collect::<Vec<_>>(), ["time", "r", "CController.u", "CValve.u", "y"]);
+        let rows: Vec<Vec<f64>> =
+            rd.records().map(|r| r.unwrap().iter().map(|x| x.parse().unwrap()).collect()).collect();
+        assert_eq!(rows.len(), 301);
 
-    let (kp, b, decay) = (0.6, 0.5, (-0.01f64 / 0.02).exp());
-    let (mut x, mut y) = (0.0, 0.0);
-    for (k, row) in rows.iter().enumerate() {
-        let r = if k < 50 { 0.0 } else { 0.1 };
-        let u = kp * (r - y);
-        assert_relative_eq!(row[2], u, epsilon = 1e-12);
-        assert_relative_eq!(row[3], x, epsilon = 1e-12);
-        assert_relative_eq!(row[4], y, epsilon = 1e-12);
-        (x, y) = (u + (x - u) * decay, y + b * x);
+        let (kp, b) = (0.6, 0.5);
+        let decay = if tau > 0.0 { (-0.01f64 / tau).exp() } else { 0.0 };
+        let (mut x, mut y) = (0.0, 0.0);
+        for (k, row) in rows.iter().enumerate() {
+            let r = if k < 50 { 0.0 } else { 0.1 };
+            let u = kp * (r - y);
+            assert_relative_eq!(row[2], u, epsilon = 1e-12);
+            assert_relative_eq!(row[3], x, epsilon = 1e-12);
+            assert_relative_eq!(row[4], y, epsilon = 1e-12);
+            (x, y) = (u + (x - u) * decay, y + b * x);
+        }
+        assert_relative_eq!(rows[300][4], 0.1, epsilon = 1e-3);
+        peaks.push(rows.iter().map(|r| r[4]).fold(f64::MIN, f64::max));
     }
-    // The lag is real: the loop overshoots, which P on a pure integrator (pole 0.7) never does.
-    let peak = rows.iter().map(|r| r[4]).fold(f64::MIN, f64::max);
-    assert!(peak > 0.1 * 1.1, "peak {peak}");
-    assert_relative_eq!(rows[300][4], 0.1, epsilon = 1e-3);
+    // The lag is real: the loop overshoots, which P on a pure integrator (pole 0.7) never does;
+    // a valve of τ = 0 is a one-sample delay (poles 0.5 ± 0.22i), which overshoots less.
+    assert!(peaks[0] > 0.1 * 1.1 && peaks[1] > 0.1 && peaks[1] < peaks[0], "peaks {peaks:?}");
 }

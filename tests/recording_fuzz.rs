@@ -3,10 +3,11 @@
 //! reader never panics, and what it says holds up against the text itself, read here with
 //! nothing but `split`:
 //! - an error names the file, and a line that exists;
-//! - a bad cell's text is on the line the error names (files without quotes, where a record is
-//!   one line);
-//! - a recording it accepts is finite, strictly increasing in time, and has one sample per
-//!   non-blank data line.
+//! - in files without quotes (where a record is a line), the line an error names is the line at
+//!   fault: the bad cell is in the named column there, a row of the wrong width has that width,
+//!   a time that does not increase is not above the line before;
+//! - a recording it accepts is finite and strictly increasing in time, and (without quotes) has
+//!   every data line's values in order, as `split` and `parse` read them.
 
 use epa::recording::{Recording, RecordingError};
 use rand::{Rng, SeedableRng};
@@ -77,9 +78,21 @@ fn damage(text: &str, rng: &mut ChaCha8Rng) -> String {
     lines.join(eol) + eol
 }
 
-/// Line `n` (1-based) of the text, split on `\n` only, as an editor shows it.
-fn line(text: &str, n: usize) -> Option<&str> {
-    text.split('\n').nth(n.checked_sub(1)?)
+/// The records of a text without quotes or lone `\r` (where a record is a line), read with
+/// nothing but `split`: (line number, trimmed fields), blank lines left out.
+fn records(text: &str) -> Option<Vec<(usize, Vec<&str>)>> {
+    let lone_cr = text.match_indices('\r').any(|(i, _)| !text[i + 1..].starts_with('\n'));
+    if text.contains('"') || lone_cr {
+        return None;
+    }
+    let lines = text.split('\n').map(|l| l.strip_suffix('\r').unwrap_or(l));
+    Some(
+        lines
+            .enumerate()
+            .filter(|(_, l)| !l.is_empty())
+            .map(|(i, l)| (i + 1, l.split(',').map(str::trim).collect()))
+            .collect(),
+    )
 }
 
 /// The text between the first pair of backticks: the bad cell as the message quotes it.
@@ -89,33 +102,81 @@ fn quoted(msg: &str) -> Option<&str> {
     Some(&msg[a + 1..a + 1 + b])
 }
 
+/// What an error says about a line, checked against that line of the text.
+fn check_error_line(records: &[(usize, Vec<&str>)], e: &RecordingError) -> Result<(), String> {
+    let (line, msg, column) = match e {
+        RecordingError::File { .. } => return Ok(()),
+        RecordingError::Line { line, msg, .. } => (*line, msg, None),
+        RecordingError::Cell { line, msg, column, .. } => (*line, msg, Some(column.as_str())),
+    };
+    let header = &records.first().ok_or("an error on a line of an empty text")?.1;
+    let at = records.iter().position(|(n, _)| *n == line).ok_or(format!("line {line} is blank or absent"))?;
+    let fields = &records[at].1;
+    let col = |name: &str| header.iter().position(|h| *h == name);
+    if msg.contains("is not a number") || msg.contains("is not finite") {
+        let token = quoted(msg).ok_or("no quoted cell")?;
+        let c = column.and_then(col).ok_or("the column is not in the header")?;
+        if fields.get(c) != Some(&token.trim()) {
+            return Err(format!("line {line} has {:?} in that column, not `{token}`", fields.get(c)));
+        }
+    } else if msg.contains("fields") {
+        if fields.len() == header.len() {
+            return Err(format!("line {line} has the header's {} fields", fields.len()));
+        }
+    } else if msg.contains("time is not increasing") {
+        let c = col("time").ok_or("no time column")?;
+        let t = |f: &Vec<&str>| f.get(c).and_then(|x| x.parse::<f64>().ok());
+        let (now, before) = (t(fields), at.checked_sub(1).and_then(|p| t(&records[p].1)));
+        if !matches!((now, before), (Some(n), Some(b)) if n <= b) {
+            return Err(format!("line {line}: time {now:?} after {before:?} does increase"));
+        }
+    }
+    Ok(())
+}
+
+/// An accepted recording against the text read with `split`: every data line, every value.
+fn check_accepted(records: &[(usize, Vec<&str>)], rec: &Recording) -> Result<(), String> {
+    let header = &records[0].1;
+    let col = |name: &str| header.iter().position(|h| *h == name);
+    let value = |f: &Vec<&str>, c: usize| f[c].parse::<f64>().map_err(|e| format!("{:?}: {e}", f[c]));
+    let data = &records[1..];
+    if data.len() != rec.len() {
+        return Err(format!("accepted {} samples from {} data lines", rec.len(), data.len()));
+    }
+    let (ct, cu, cy) = (col("time").ok_or("no time")?, col("u").ok_or("no u")?, col("y").ok_or("no y")?);
+    for (k, (line, f)) in data.iter().enumerate() {
+        let r_ok = match (col("r"), &rec.r) {
+            (Some(c), Some(r)) => value(f, c)? == r[k],
+            (None, None) => true,
+            _ => false,
+        };
+        if value(f, ct)? != rec.time[k] || value(f, cu)? != rec.u[k] || value(f, cy)? != rec.y[k] || !r_ok {
+            return Err(format!("sample {k} differs from line {line}"));
+        }
+    }
+    Ok(())
+}
+
 fn check(text: &str) -> Result<(), String> {
     let parsed =
         std::panic::catch_unwind(|| Recording::parse_csv(text, FILE)).map_err(|_| "parse_csv panicked".to_string())?;
-    let n_lines = text.split('\n').count();
+    let n_lines = text.lines().count();
+    let records = records(text);
     match parsed {
         Err(e) => {
             let shown = e.to_string();
             if !shown.starts_with(FILE) {
                 return Err(format!("error does not name the file: {shown}"));
             }
-            let (line_no, msg) = match &e {
-                RecordingError::File { .. } => return Ok(()),
-                RecordingError::Line { line, msg, .. } | RecordingError::Cell { line, msg, .. } => (*line, msg),
-            };
-            if line_no < 1 || line_no > n_lines {
-                return Err(format!("line {line_no} does not exist ({n_lines} lines): {shown}"));
-            }
-            let bad_cell = msg.contains("is not a number") || msg.contains("is not finite");
-            if let (true, false, RecordingError::Cell { .. }) = (bad_cell, text.contains('"'), &e) {
-                let token = quoted(msg).ok_or_else(|| format!("no quoted cell in {shown}"))?;
-                let on_line =
-                    line(text, line_no).is_some_and(|l| l.split([',', '\r']).any(|f| f.trim() == token.trim()));
-                if !on_line {
-                    return Err(format!("`{token}` is not on line {line_no}: {:?}; {shown}", line(text, line_no)));
+            if let RecordingError::Line { line, .. } | RecordingError::Cell { line, .. } = &e {
+                if *line < 1 || *line > n_lines {
+                    return Err(format!("line {line} does not exist ({n_lines} lines): {shown}"));
                 }
             }
-            Ok(())
+            match records {
+                Some(r) => check_error_line(&r, &e).map_err(|why| format!("{why}: {shown}")),
+                None => Ok(()),
+            }
         }
         Ok(rec) => {
             let n = rec.len();
@@ -131,19 +192,16 @@ fn check(text: &str) -> Result<(), String> {
             if rec.time.windows(2).any(|w| w[1] <= w[0]) {
                 return Err("accepted a time column that does not increase".into());
             }
-            if !text.contains('"') {
-                let records = text.split(['\n', '\r']).filter(|l| !l.is_empty()).count() - 1;
-                if records != n {
-                    return Err(format!("accepted {n} samples from {records} data lines"));
-                }
+            match records {
+                Some(r) => check_accepted(&r, &rec),
+                None => Ok(()),
             }
-            Ok(())
         }
     }
 }
 
 #[test]
-fn damaged_recordings_are_refused_with_true_line_numbers_or_read_faithfully() {
+fn damaged_recordings_are_refused_at_the_right_line_or_read_value_for_value() {
     let good = good_csv();
     check(&good).unwrap();
     assert_eq!(Recording::parse_csv(&good, FILE).unwrap().len(), 60);

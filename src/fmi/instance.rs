@@ -484,8 +484,9 @@ impl<M: FmuModel> Instance<M> {
         }
         if n > MAX_SAMPLES_PER_STEP as f64 {
             return Err(format!(
-                "communicationStepSize = {h} s is {n:.3e} samples of Ts = {ts} s; one step takes at most \
-                 {MAX_SAMPLES_PER_STEP} (step in parts)"
+                "communicationStepSize = {h} s is {} samples of Ts = {ts} s; one step takes at most \
+                 {MAX_SAMPLES_PER_STEP} (step in parts)",
+                n as u64
             ));
         }
         if let Some(stop) = self.core.stop_time {

@@ -193,18 +193,22 @@ fn step_that_is_not_a_multiple_of_ts_is_refused() {
     assert_eq!(i.model_state(), ModelState::Error);
 }
 
-/// A step of 1e9 s is 1e10 samples of 0.1 s: refused at once, not computed for an hour. The
-/// longest accepted step is MAX_SAMPLES_PER_STEP samples (not run here: a second of compute).
+/// A step of 1e9 s is 1e10 samples of 0.1 s: refused at once, not computed for an hour. A step
+/// of exactly MAX_SAMPLES_PER_STEP samples is still taken (a fraction of a second on this model).
 #[test]
 fn a_step_of_more_samples_than_the_cap_is_refused_at_once() {
+    let cap = instance::MAX_SAMPLES_PER_STEP;
     let (mut i, s) = running();
-    let just_over = (instance::MAX_SAMPLES_PER_STEP + 1) as f64 * 0.1;
-    assert_eq!(i.do_step(0.0, just_over), fmi2Status::Error);
-    assert!(last_error(&s).contains("step in parts"));
+    assert_eq!(i.do_step(0.0, (cap + 1) as f64 * 0.1), fmi2Status::Error);
+    let m = last_error(&s);
+    assert!(m.contains(&format!("is {} samples", cap + 1)) && m.contains("step in parts"), "{m}");
     let (mut i, s) = running();
     assert_eq!(i.do_step(0.0, 1e9), fmi2Status::Error);
     let m = last_error(&s);
-    assert!(m.starts_with("fmi2DoStep:") && m.contains("1.000e10 samples") && m.contains("step in parts"), "{m}");
+    assert!(m.starts_with("fmi2DoStep:") && m.contains("10000000000 samples"), "{m}");
+    let (mut i, _) = running();
+    assert_eq!(i.do_step(0.0, cap as f64 * 0.1), fmi2Status::Ok);
+    assert_relative_eq!(i.time(), cap as f64 * 0.1);
 }
 
 #[test]

@@ -23,13 +23,13 @@ const NONE: u32 = u32::MAX;
 /// from it; whenever it says no, the full checks run and produce the reason.
 #[derive(Clone, Copy)]
 pub(super) struct Slot {
-    pub(super) var: u32,
+    var: u32,
     pub(super) access: Access,
     pub(super) causality: Causality,
     /// A parameter or input (may be set before initialisation ends).
-    pub(super) settable: bool,
+    settable: bool,
     /// An input or tunable parameter (may also be set in stepComplete).
-    pub(super) settable_running: bool,
+    settable_running: bool,
     /// An output, calculated parameter or local: computed by the model, made current on a read.
     pub(super) computed: bool,
     /// A parameter: setting it rebuilds the model.
@@ -37,8 +37,8 @@ pub(super) struct Slot {
     /// Inclusive bounds of an acceptable Real: the declared min/max narrowed to the finite
     /// range, so `lo <= x && x <= hi` alone also refuses NaN and ±inf (NaN for non-Real kinds,
     /// so that no value passes).
-    pub(super) lo: f64,
-    pub(super) hi: f64,
+    lo: f64,
+    hi: f64,
 }
 
 impl Slot {
@@ -54,7 +54,7 @@ impl Slot {
         hi: f64::NAN,
     };
 
-    pub(super) fn of(index: usize, v: &Variable) -> Slot {
+    fn of(index: usize, v: &Variable) -> Slot {
         let (lo, hi) = match v.kind {
             // `m < MIN` is false for NaN: a NaN bound stays NaN and refuses every value.
             Kind::Real { min, max, .. } => (
