@@ -9,6 +9,7 @@ serialised states). Whatever the order:
   loop run on its own."""
 
 import ctypes
+import faulthandler
 
 import numpy as np
 import pytest
@@ -29,7 +30,7 @@ def arr(t, values):
 class Abuser:
     """One victim instance and the random calls made on it."""
 
-    def __init__(self, fmu, log, rng):
+    def __init__(self, fmu, log, rng, foreign_states=()):
         self.fmu, self.log, self.rng = fmu, log, rng
         self.slave = fmu.instance("victim", log)
         self.c, self.dll = self.slave.component, self.slave.dll
@@ -41,6 +42,9 @@ class Abuser:
         self.states = []  # (handle, phase when taken) from the FMU, some freed since (then stale)
         self.blobs = []  # (bytes, phase)
         self.restored = None
+        # Handles of other instances (same model and the other model): never this instance's.
+        self.foreign = list(foreign_states)
+        self.foreign_tries = {}  # status -> count of fmi2SetFMUstate with a foreign handle
         self.ts = fmu.ts
         self.phase = "instantiated"
 
@@ -118,6 +122,24 @@ class Abuser:
         return "fmi2SetInteger", self.dll.fmi2SetInteger(self.c, arr(VR, self.vrs(pool, 1)), SIZE(1),
                                                          arr(INT, [value]))
 
+    def set_boolean(self):
+        return "fmi2SetBoolean", self.dll.fmi2SetBoolean(self.c, arr(VR, self.vrs(self.reals, 1)), SIZE(1),
+                                                         arr(INT, [1]))
+
+    def get_string(self):
+        out = (ctypes.c_char_p * 1)()
+        return "fmi2GetString", self.dll.fmi2GetString(self.c, arr(VR, self.vrs(self.reals, 1)), SIZE(1), out)
+
+    def input_derivatives(self):
+        one = arr(VR, [self.pick(self.reals).valueReference])
+        return "fmi2SetRealInputDerivatives", self.dll.fmi2SetRealInputDerivatives(
+            self.c, one, SIZE(1), arr(INT, [1]), arr(REAL, [0.5]))
+
+    def output_derivatives(self):
+        one = arr(VR, [self.pick(self.reals).valueReference])
+        return "fmi2GetRealOutputDerivatives", self.dll.fmi2GetRealOutputDerivatives(
+            self.c, one, SIZE(1), arr(INT, [1]), (REAL * 1)())
+
     def get_boolean(self):
         out = (INT * 1)()
         return "fmi2GetBoolean", self.dll.fmi2GetBoolean(self.c, arr(VR, self.vrs(self.reals, 1)), SIZE(1), out)
@@ -141,14 +163,20 @@ class Abuser:
     def set_state(self):
         if not self.states:
             return self.get_state()
-        handle, self.restored = self.pick(self.states)
-        return "fmi2SetFMUstate", self.dll.fmi2SetFMUstate(self.c, fmi2FMUstate(handle))
+        pool = self.states + [(h, "running") for h in self.foreign] if self.rng.random() < 0.2 else self.states
+        handle, self.restored = self.pick(pool)
+        status = self.dll.fmi2SetFMUstate(self.c, fmi2FMUstate(handle))
+        if handle in self.foreign:
+            self.foreign_tries[status] = self.foreign_tries.get(status, 0) + 1
+        return "fmi2SetFMUstate", status
 
     def free_state(self):
         if not self.states:
             return self.get_state()
-        i = int(self.rng.integers(len(self.states)))
-        st = fmi2FMUstate(self.states[i][0])  # may already be freed: must be refused, not crash
+        if self.foreign and self.rng.random() < 0.2:
+            st = fmi2FMUstate(self.pick(self.foreign))  # another instance's: refused, left alone
+        else:
+            st = fmi2FMUstate(self.pick(self.states)[0])  # may already be freed: refused, no crash
         return "fmi2FreeFMUstate", self.dll.fmi2FreeFMUstate(self.c, ctypes.byref(st))
 
     def serialize(self):
@@ -182,7 +210,8 @@ class Abuser:
     def status_query(self):
         kind = INT(int(self.rng.integers(0, 4)))
         name, value = self.pick([("fmi2GetStatus", INT()), ("fmi2GetRealStatus", REAL()),
-                                 ("fmi2GetIntegerStatus", INT()), ("fmi2GetBooleanStatus", INT())])
+                                 ("fmi2GetIntegerStatus", INT()), ("fmi2GetBooleanStatus", INT()),
+                                 ("fmi2GetStringStatus", ctypes.c_char_p())])
         return name, getattr(self.dll, name)(self.c, kind, ctypes.byref(value))
 
     def cancel(self):
@@ -227,7 +256,8 @@ class Abuser:
         ops = [self.setup, self.enter, self.enter, self.exit, self.exit, self.exit, self.terminate,
                self.reset, self.do_step, self.do_step, self.do_step, self.do_step, self.get_real,
                self.get_real, self.set_real, self.set_real, self.set_real, self.get_integer,
-               self.set_integer, self.get_boolean, self.set_string, self.debug_logging, self.get_state,
+               self.set_integer, self.get_boolean, self.set_boolean, self.get_string, self.set_string,
+               self.input_derivatives, self.output_derivatives, self.debug_logging, self.get_state,
                self.set_state, self.free_state, self.serialize, self.deserialize, self.status_query,
                self.cancel, self.directional_derivative]
         return self.pick(ops)()
@@ -252,38 +282,66 @@ def standard_run(slave, fmu, inputs, outputs, n=60):
     return rows
 
 
+def donor_states(fmus, log):
+    """Running instances of each model and one FMU state of each: foreign to the victim."""
+    donors, states = [], []
+    for fmu in fmus:
+        d = fmu.instance("donor", log)
+        start(d, fmu)
+        st = fmi2FMUstate()
+        assert d.dll.fmi2GetFMUstate(d.component, ctypes.byref(st)) == OK
+        donors.append((d, st))
+        states.append(st.value)
+    return donors, states
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
 @pytest.mark.parametrize("model", ["EpaController", "EpaPlant"])
 def test_random_call_sequences_are_answered_and_leave_nothing_behind(model, seed, ctrl_fmu, plant_fmu, log):
+    # A call that never returns fails the run (with a traceback) instead of stalling it.
+    faulthandler.dump_traceback_later(120, exit=True)
     fmu = ctrl_fmu if model == "EpaController" else plant_fmu
     inputs, outputs = (["r", "y"], ["u"]) if model == "EpaController" else (["u"], ["y"])
     reference = Loop(ctrl_fmu, plant_fmu, "FFIDZ", name="alone")
     alone = [reference.sample(R if k >= K_STEP else 0.0) for k in range(CALLS)]
     reference.free()
 
+    donors, foreign = donor_states((ctrl_fmu, plant_fmu), log)
     bystander = Loop(ctrl_fmu, plant_fmu, "FFIDZ", name="bystander")
-    abuser = Abuser(fmu, log, np.random.default_rng(seed))
-    seen = {}
-    beside = []
-    for k in range(CALLS):
-        before = len(log.messages)
-        name, status = abuser.random_call()
-        seen[name, status] = seen.get((name, status), 0) + 1
-        assert status in (OK, WARNING, DISCARD, ERROR), f"call {k}: {name} answered {status}"
-        if status == ERROR:
-            reasons = [m for m in log.messages[before:] if m[1] == ERROR and m[3].startswith(name + ":")]
-            assert reasons, f"call {k}: {name} failed without a reason: {log.messages[before:]}"
-        beside.append(bystander.sample(R if k >= K_STEP else 0.0))
-    bystander.free()
-    assert beside == alone, "the loop beside the abused instance is not the loop run alone"
-
-    # The sequences reach both outcomes of the calls that matter.
-    for name in ("fmi2DoStep", "fmi2SetReal", "fmi2ExitInitializationMode", "fmi2SetFMUstate"):
-        assert seen.get((name, OK), 0) > 0 and seen.get((name, ERROR), 0) > 0, (name, seen)
-
-    assert abuser.dll.fmi2Reset(abuser.c) == OK
-    after_abuse = standard_run(abuser.slave, fmu, inputs, outputs)
+    abuser = Abuser(fmu, log, np.random.default_rng(seed), foreign)
     fresh = fmu.instance("fresh", log)
-    assert after_abuse == standard_run(fresh, fmu, inputs, outputs)
-    fresh.freeInstance()
-    abuser.free()
+    try:
+        seen = {}
+        beside = []
+        for k in range(CALLS):
+            before = len(log.messages)
+            name, status = abuser.random_call()
+            seen[name, status] = seen.get((name, status), 0) + 1
+            assert status in (OK, WARNING, DISCARD, ERROR), f"call {k}: {name} answered {status}"
+            if status == ERROR:
+                reasons = [m for m in log.messages[before:]
+                           if m[0] == "victim" and m[1] == ERROR and m[3].startswith(name + ":")]
+                assert reasons, f"call {k}: {name} failed without a reason: {log.messages[before:]}"
+            beside.append(bystander.sample(R if k >= K_STEP else 0.0))
+        assert beside == alone, "the loop beside the abused instance is not the loop run alone"
+
+        # The sequences reach both outcomes of the calls that matter.
+        for name in ("fmi2DoStep", "fmi2SetReal", "fmi2ExitInitializationMode", "fmi2SetFMUstate"):
+            assert seen.get((name, OK), 0) > 0 and seen.get((name, ERROR), 0) > 0, (name, seen)
+
+        # The donors' states were refused by the victim and are still good where they belong.
+        assert set(abuser.foreign_tries) == {ERROR}, abuser.foreign_tries
+        for d, st in donors:
+            assert d.dll.fmi2SetFMUstate(d.component, st) == OK
+
+        assert abuser.dll.fmi2Reset(abuser.c) == OK
+        after_abuse = standard_run(abuser.slave, fmu, inputs, outputs)
+        assert after_abuse == standard_run(fresh, fmu, inputs, outputs)
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+        bystander.free()
+        fresh.freeInstance()
+        abuser.free()
+        for d, st in donors:
+            d.dll.fmi2FreeFMUstate(d.component, ctypes.byref(st))
+            d.freeInstance()
