@@ -5,10 +5,56 @@
 //! writing to (a symlink, a device, a FIFO, `/dev/stdout`, a file with other hard links), and a
 //! file in a directory where no temporary can be made, is written in place, as a plain create
 //! would. Every error names the file.
+//!
+//! A process killed by a signal runs no destructors, so the temporary files being written are
+//! also listed here: [`remove_partial_files`] (the `epa` binary's Ctrl-C/SIGTERM handler) removes
+//! them, and an interrupted run leaves its outputs as they were, with no `.partial` beside them.
 
 use std::fs::{File, OpenOptions};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// The temporary files being written now (registered while they exist).
+static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    LIVE.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// Remove every temporary file still being written (for a signal handler, before exiting: the
+/// targets are left as they were). Returns how many were removed.
+pub fn remove_partial_files() -> usize {
+    remove_partial_files_where(|_| true)
+}
+
+fn remove_partial_files_where(pick: impl Fn(&Path) -> bool) -> usize {
+    live().iter().filter(|p| pick(p) && std::fs::remove_file(p).is_ok()).count()
+}
+
+#[cfg(test)]
+fn partial_files() -> Vec<PathBuf> {
+    live().clone()
+}
+
+/// A temporary file's registration in [`LIVE`], dropped after the file is persisted or removed.
+struct Registered(PathBuf);
+
+impl Registered {
+    fn new(path: &Path) -> Self {
+        live().push(path.to_path_buf());
+        Registered(path.to_path_buf())
+    }
+}
+
+impl Drop for Registered {
+    fn drop(&mut self) {
+        let mut l = live();
+        if let Some(i) = l.iter().position(|p| *p == self.0) {
+            l.swap_remove(i);
+        }
+    }
+}
 
 /// An output file being written; [`commit`](Self::commit) puts it in place. Dropped without a
 /// commit, a temporary file is removed and the target is untouched (an in-place one keeps what
@@ -19,20 +65,21 @@ pub struct AtomicFile {
 }
 
 enum Sink {
-    Temp(tempfile::NamedTempFile),
+    /// Fields drop in order: the file is removed (unless persisted) before it is unregistered.
+    Temp(tempfile::NamedTempFile, Registered),
     InPlace(File),
 }
 
 impl Write for Sink {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
         match self {
-            Sink::Temp(t) => t.write(buf),
+            Sink::Temp(t, _) => t.write(buf),
             Sink::InPlace(f) => f.write(buf),
         }
     }
     fn flush(&mut self) -> io::Result<()> {
         match self {
-            Sink::Temp(t) => t.flush(),
+            Sink::Temp(t, _) => t.flush(),
             Sink::InPlace(f) => f.flush(),
         }
     }
@@ -118,7 +165,10 @@ impl AtomicFile {
     /// Start writing `path` (see the module docs for when it goes through a temporary file).
     pub fn create(path: &Path) -> io::Result<Self> {
         let sink = match temp_for(path, "")? {
-            Some(t) => Sink::Temp(t),
+            Some(t) => {
+                let reg = Registered::new(t.path());
+                Sink::Temp(t, reg)
+            }
             None => Sink::InPlace(File::create(path).map_err(|e| named(path, e))?),
         };
         Ok(AtomicFile { w: BufWriter::new(sink), path: path.to_path_buf() })
@@ -128,7 +178,7 @@ impl AtomicFile {
     pub fn commit(self) -> io::Result<()> {
         let path = self.path;
         match self.w.into_inner().map_err(|e| named(&path, e.into_error()))? {
-            Sink::Temp(tmp) => {
+            Sink::Temp(tmp, _reg) => {
                 tmp.as_file().sync_all().map_err(|e| named(&path, e))?;
                 tmp.persist(&path).map_err(|e| named(&path, e.error))?;
             }
@@ -160,6 +210,7 @@ pub fn write_by_path(path: &Path, render: impl FnOnce(&Path) -> Result<(), Strin
     let ext = path.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
     match temp_for(path, &ext).map_err(|e| e.to_string())? {
         Some(t) => {
+            let _reg = Registered::new(t.path()); // dropped last: after the file is gone or in place
             let tmp = t.into_temp_path();
             render(&tmp)?;
             tmp.persist(path).map_err(|e| named(path, e.error).to_string())
@@ -242,6 +293,41 @@ mod tests {
             std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
         v.sort();
         v
+    }
+
+    /// The temporary files of this directory that the registry lists.
+    fn listed(dir: &Path) -> Vec<PathBuf> {
+        partial_files().into_iter().filter(|p| p.starts_with(dir)).collect()
+    }
+
+    #[test]
+    fn temporary_files_are_listed_while_written_and_removable_by_the_signal_handler() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.csv"));
+        std::fs::write(&a, "old a").unwrap();
+        let mut fa = AtomicFile::create(&a).unwrap();
+        fa.write_all(b"new a, half written").unwrap();
+        let fb = AtomicFile::create(&b).unwrap();
+        let open = listed(dir.path());
+        assert_eq!(open.len(), 2, "{open:?}");
+        assert!(open.iter().all(|p| p.is_file() && p.to_string_lossy().contains(".partial")));
+
+        // What the Ctrl-C handler does before it exits (here only to this test's files: other
+        // tests write beside it in this process): the targets stay as they were.
+        assert_eq!(remove_partial_files_where(|p| p.starts_with(dir.path())), 2);
+        assert!(open.iter().all(|p| !p.exists()));
+        assert_eq!(std::fs::read_to_string(&a).unwrap(), "old a");
+        assert!(!b.exists());
+        drop((fa, fb));
+        assert_eq!(listed(dir.path()), Vec::<PathBuf>::new());
+
+        // A committed file is unregistered too.
+        let mut f = AtomicFile::create(&b).unwrap();
+        f.write_all(b"b").unwrap();
+        assert_eq!(listed(dir.path()).len(), 1);
+        f.commit().unwrap();
+        assert_eq!(listed(dir.path()), Vec::<PathBuf>::new());
+        assert_eq!(names(dir.path()), ["a.csv", "b.csv"]);
     }
 
     #[test]

@@ -255,3 +255,43 @@ fn a_valve_fmu_with_its_own_step_joins_the_loop() {
     // a valve of τ = 0 is a one-sample delay (poles 0.5 ± 0.22i), which overshoots less.
     assert!(peaks[0] > 0.1 * 1.1 && peaks[1] > 0.1 && peaks[1] < peaks[0], "peaks {peaks:?}");
 }
+
+/// Ctrl-C (or SIGTERM) in the middle of writing: `epa` exits 130 at once, the earlier output is
+/// as it was, and no half-written `.partial` is left beside it (a signal runs no destructors:
+/// the handler removes the temporary files the run had open).
+#[cfg(unix)]
+#[test]
+fn an_interrupted_run_leaves_the_earlier_output_and_no_partial_file() {
+    let d = tempfile::tempdir().unwrap();
+    c_fmu::build_pair(d.path()).unwrap();
+    std::fs::write(d.path().join("loop.csv"), "the earlier output\n").unwrap();
+    let partials = || -> Vec<String> {
+        std::fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains(".partial"))
+            .collect()
+    };
+    for signal in [libc::SIGINT, libc::SIGTERM] {
+        // 10⁷ steps: minutes of writing, far longer than the wait below.
+        let child = Command::new(env!("CARGO_BIN_EXE_epa"))
+            .args(loop_args(&["--stop", "100000", "--out", "loop.csv"]))
+            .current_dir(d.path())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let t0 = std::time::Instant::now();
+        while partials().is_empty() {
+            assert!(t0.elapsed().as_secs() < 30, "no temporary output appeared");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        // SAFETY: kill(2) on our own child's pid.
+        assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, signal) }, 0);
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(130), "signal {signal}: {err}");
+        assert!(err.contains("interrupted"), "{err}");
+        assert_eq!(partials(), Vec::<String>::new(), "signal {signal}");
+        assert_eq!(std::fs::read_to_string(d.path().join("loop.csv")).unwrap(), "the earlier output\n");
+    }
+}

@@ -49,6 +49,9 @@ enum Verb {
     RigServer(daq::ServerArgs),
 }
 
+/// Exit code of a run ended by Ctrl-C or SIGTERM (the shell's 128 + SIGINT).
+const INTERRUPTED: i32 = 130;
+
 fn main() {
     // `epa … | head` closes stdout early: end quietly on SIGPIPE as Unix tools do, instead of a
     // panic (with backtrace) in println! when Rust's default ignores the signal.
@@ -58,6 +61,15 @@ fn main() {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     let cli = Cli::parse(); // clap exits with 2 on usage errors
+    if !matches!(cli.verb, Verb::Daq(_) | Verb::RigServer(_)) {
+        // The DAQ host has its own handler (it nulls the valve first). Elsewhere Ctrl-C/SIGTERM
+        // ends the run at once, without the half-written outputs a signal would otherwise leave.
+        let _ = ctrlc::set_handler(|| {
+            epa::fsio::remove_partial_files();
+            eprintln!("epa: interrupted; outputs not yet complete were not written");
+            std::process::exit(INTERRUPTED);
+        });
+    }
     let result = match cli.verb {
         Verb::Experiment(a) => experiment::run(a),
         Verb::Identify(a) => identify::run(a),
