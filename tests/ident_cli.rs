@@ -252,6 +252,15 @@ fn simulate_refuses_what_it_cannot_do() {
     let good = dir.path().join("good.json");
     ModelFile::new(&truth(), TS).save(&good).unwrap();
     assert_eq!(run(&good, &["--horizon", "0"]).status.code(), Some(2));
+    // A model that diverges on this recording (A has roots 1 and 3): an error naming the first
+    // sample that is not a number, no file full of `inf`.
+    let mut wild = ModelFile::new(&truth(), TS);
+    wild.arx = epa::model::Arx::new(vec![-4.0, 3.0], wild.arx.b.clone(), wild.arx.nk).unwrap();
+    let wild_path = dir.path().join("wild.json");
+    wild.save(&wild_path).unwrap();
+    let o = run(&wild_path, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("wild.json") && stderr(&o).contains("not finite from sample"), "{}", stderr(&o));
     assert!(!out.exists());
 }
 

@@ -58,10 +58,11 @@ pub fn run(a: Args) -> CliResult {
     }
     let y = if mf.effects.is_empty() {
         let m = mf.hammerstein();
-        match a.horizon {
+        epa::model::augmented::finite(match a.horizon {
             Some(k) => m.predict(&rec.u, &rec.y, k),
             None => m.simulate(&rec.u, rec.y[0]),
-        }
+        })
+        .map_err(|e| CliError::input(anyhow!("{}: {e}", a.model.display())))?
     } else {
         // A model augmented by `epa diagnose`: the effects are simulated with it.
         match a.horizon {

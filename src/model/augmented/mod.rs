@@ -168,16 +168,24 @@ impl Effect {
             Effect::ValveSaturation { u_sat_v } if u_sat_v <= 0.0 => {
                 return bad(format!("u_sat_v must be positive (got {u_sat_v})"))
             }
-            Effect::Backlash { play_m } if play_m < 0.0 => return bad(format!("play_m must be >= 0 (got {play_m})")),
-            Effect::LoadChange { at_s, mass_factor } if at_s < 0.0 || mass_factor <= 0.0 => {
-                return bad(format!("need at_s >= 0 and mass_factor > 0 (got {at_s}, {mass_factor})"))
+            // Bounds far outside anything physical (or that diagnosis fits), inside which the
+            // simulation stays finite: a play wider than any stroke, a mass changed a
+            // hundredfold, a sensor drifting faster than a piston moves.
+            Effect::Backlash { play_m } if !(0.0..=1.0).contains(&play_m) => {
+                return bad(format!("play_m must lie in [0, 1] m (got {play_m})"))
+            }
+            Effect::LoadChange { at_s, mass_factor } if at_s < 0.0 || !(0.01..=100.0).contains(&mass_factor) => {
+                return bad(format!("need at_s >= 0 and mass_factor in [0.01, 100] (got {at_s}, {mass_factor})"))
+            }
+            Effect::SensorDrift { rate_m_s } if rate_m_s.abs() > 10.0 => {
+                return bad(format!("|rate_m_s| must be at most 10 m/s (got {rate_m_s})"))
             }
             Effect::DirectionAsymmetry { asymmetry } if asymmetry.abs() >= 1.0 => {
                 return bad(format!("|asymmetry| must be below 1 (got {asymmetry})"))
             }
             Effect::AirCompressibility { wn_rad_s, zeta } => {
-                if wn_rad_s <= 0.0 || zeta <= 0.0 {
-                    return bad(format!("wn_rad_s and zeta must be positive (got {wn_rad_s}, {zeta})"));
+                if wn_rad_s < 0.1 || !(zeta > 0.0 && zeta <= 10.0) {
+                    return bad(format!("need wn_rad_s >= 0.1 and 0 < zeta <= 10 (got {wn_rad_s}, {zeta})"));
                 }
                 if wn_rad_s * ts >= std::f64::consts::PI {
                     return bad(format!("wn_rad_s = {wn_rad_s} is above the Nyquist frequency of Ts = {ts} s"));
@@ -359,7 +367,7 @@ pub fn predict(model: &ModelFile, u: &[f64], y: &[f64], k: Option<usize>) -> Res
         return Err(ModelError::Invalid(format!("u and y have different lengths ({} and {})", u.len(), y.len())));
     }
     let m = AugmentedModel::from_file(model)?;
-    Ok(match k {
+    finite(match k {
         Some(k) => m.predict(u, y, k),
         None => m.simulate(u, y.first().copied().unwrap_or(0.0)),
     })
@@ -367,7 +375,19 @@ pub fn predict(model: &ModelFile, u: &[f64], y: &[f64], k: Option<usize>) -> Res
 
 /// Free-run simulation of a model document from rest at `y0`.
 pub fn simulate(model: &ModelFile, u: &[f64], y0: f64) -> Result<Vec<f64>, ModelError> {
-    Ok(AugmentedModel::from_file(model)?.simulate(u, y0))
+    finite(AugmentedModel::from_file(model)?.simulate(u, y0))
+}
+
+/// The output, or an error naming the first sample where it stopped being a number (a model
+/// that diverges on this input: no file with `inf` in it).
+pub fn finite(y: Vec<f64>) -> Result<Vec<f64>, ModelError> {
+    match y.iter().position(|v| !v.is_finite()) {
+        None => Ok(y),
+        Some(k) => Err(ModelError::Invalid(format!(
+            "the model's output is not finite from sample {k} on ({}): it diverges on this input",
+            y[k]
+        ))),
+    }
 }
 
 /// Stepping simulator of an augmented model, as a [`Plant`] (no noise: the model's output).
