@@ -32,7 +32,7 @@ pub fn implausible(p: &Problem, joint: &Stage, e: &Effect) -> Option<String> {
 /// 0.38–0.47.
 pub const ONE_FREQUENCY_SHARE: f64 = 0.94;
 
-/// The candidates [`one_frequency_only`] turns away.
+/// The candidates that a one-frequency recording cannot judge (turned away with the reason why).
 pub const NOT_JUDGED_AT_ONE_FREQUENCY: [&str; 2] = ["dead_time", "air_compressibility"];
 
 /// Whether a recording whose position is `s` shows one frequency only (a sine-tracking test).
