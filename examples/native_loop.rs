@@ -10,6 +10,8 @@
 //! ```
 //! `--step` is the reference step in m (r = y0 + step from t = 0); `--set` takes the FMU parameter
 //! names (`a[1]`, `b[2]`, `nk`, `deadzone.b_l`, `y0`, `Ts`, `poles.wn`, `lc`, `e_se`, `u_max`, …).
+//! `--jacobi`: the loop a Jacobi master runs with the FMUs (one sample of sensor delay): the
+//! controller sees the y of the sample before, its start value 0 at the first.
 
 use std::io::Write;
 
@@ -22,7 +24,7 @@ fn main() -> anyhow::Result<()> {
     let (mut model, mut ts) = defaults::default_model();
     let mut spec = defaults::default_spec();
     let mut y0 = defaults::default_y0();
-    let (mut step, mut duration, mut out) = (0.1, 3.0, None::<String>);
+    let (mut step, mut duration, mut out, mut jacobi) = (0.1, 3.0, None::<String>, false);
 
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -39,6 +41,7 @@ fn main() -> anyhow::Result<()> {
             "--step" => step = val()?.parse().context("--step")?,
             "--duration" => duration = val()?.parse().context("--duration")?,
             "--out" => out = Some(val()?),
+            "--jacobi" => jacobi = true,
             "--set" => {
                 let kv = val()?;
                 let (k, v) = kv.split_once('=').with_context(|| format!("--set {kv}: expected NAME=VALUE"))?;
@@ -87,7 +90,7 @@ fn main() -> anyhow::Result<()> {
             }
             "-h" | "--help" => {
                 println!(
-                    "native_loop [--mode PP|NGIDZ|FFIDZ] [--step M] [--duration S] [--set NAME=VALUE]... [--out FILE]"
+                    "native_loop [--mode PP|NGIDZ|FFIDZ] [--step M] [--duration S] [--set NAME=VALUE]... [--jacobi] [--out FILE]"
                 );
                 return Ok(());
             }
@@ -106,12 +109,14 @@ fn main() -> anyhow::Result<()> {
         None => Box::new(std::io::BufWriter::new(std::io::stdout().lock())),
     };
     writeln!(w, "time,r,u,y")?;
+    let mut y_seen = 0.0; // the controller FMU's start value of y
     for k in 0..n {
         let t = k as f64 * ts;
         let y = plant.output();
-        let u = ctrl.step(r, y);
+        let u = ctrl.step(r, if jacobi { y_seen } else { y });
         writeln!(w, "{t},{r},{u},{y}")?;
         plant.step(u);
+        y_seen = y;
     }
     w.flush()?;
     Ok(())

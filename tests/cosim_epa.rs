@@ -150,3 +150,52 @@ fn a_vendor_valve_fmu_between_the_epa_fmus_matches_the_native_loop_with_the_lag(
         assert!(shift > 0.0 && shift < tau, "tau {tau}: 50 % crossing {t} s, {shift} s after tau = 0");
     }
 }
+
+/// A Jacobi master (libcosim's fixed-step algorithm is one) reads every output before it sets
+/// the new inputs, so the controller's `u` at t_k comes from the inputs of t_(k−1). The FMU keeps
+/// the command it was read for, so the loop is the native loop with one sample of sensor delay
+/// (the controller sees r and y of the sample before, its history holds the commands the plant
+/// got). Before, the history took a command evaluated afresh from the new inputs, g₀·Δy away
+/// from the one applied: the 100 mm step ran to 0.68 m, bang-bang at ±5 V.
+#[test]
+#[ignore = "needs target/fmu/EpaController.fmu and EpaPlant.fmu from ./fmu-build/build.sh"]
+fn a_jacobi_master_gets_the_native_loop_with_one_sample_of_sensor_delay() {
+    let dir = fmu_dir();
+    let ctrl = Fmu::load(dir.join("EpaController.fmu")).unwrap();
+    let plant = Fmu::load(dir.join("EpaPlant.fmu")).unwrap();
+    let (mut native_ctrl, mut native_plant) = epa_native::native_pair(ctrl.info(), plant.info()).unwrap();
+    let ts = native_ctrl.ts();
+    let (d, t_step, stop) = (0.1, 0.5, 3.0);
+    let cfg = MasterConfig {
+        connections: vec![
+            "EpaPlant.y -> EpaController.y".parse().unwrap(),
+            "EpaController.u -> EpaPlant.u".parse().unwrap(),
+        ],
+        inputs: vec![("EpaController.r".parse().unwrap(), Signal::step(0.0, d, t_step))],
+        stop: Some(stop),
+        step: Some(ts),
+        scheme: Scheme::Jacobi,
+        ..Default::default()
+    };
+    let mut m =
+        Master::new(vec![ctrl.instantiate("EpaController").unwrap(), plant.instantiate("EpaPlant").unwrap()], &cfg)
+            .unwrap();
+    assert_eq!(m.columns(), ["time", "r", "u", "y"]);
+    let mut rows = Vec::new();
+    m.run(|r| rows.push(r.to_vec())).unwrap();
+
+    // The controller's inputs start at their start values (r = 0, y = 0 = the plant's y0).
+    let r = step_reference(ts, 0.0, d, t_step, stop);
+    let (mut r_seen, mut y_seen) = (0.0, 0.0);
+    for (k, row) in rows.iter().take(r.len()).enumerate() {
+        let y = native_plant.output();
+        let u = native_ctrl.step(r_seen, y_seen);
+        assert_abs_diff_eq!(row[3], y, epsilon = 1e-12);
+        assert_abs_diff_eq!(row[2], u, epsilon = 1e-9);
+        native_plant.step(u);
+        (r_seen, y_seen) = (r[k], y);
+    }
+    let y_end = rows[r.len() - 1][3];
+    let peak = rows.iter().map(|row| row[3]).fold(f64::MIN, f64::max);
+    assert!((y_end - d).abs() < 0.005 && peak < 1.05 * d, "y(end) = {y_end}, peak {peak}");
+}

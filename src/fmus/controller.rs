@@ -36,16 +36,16 @@ pub struct EpaController {
     /// The committed state at the current communication point. Reading `u` evaluates the sample
     /// without committing it ([`Controller::evaluate`]); fmi2DoStep commits it.
     ctrl: Controller,
-    /// The sample evaluated for the last read of `u`: fmi2DoStep with the same inputs
-    /// (`pending_inputs`) commits it instead of evaluating again. Evaluated on this very `ctrl`
-    /// (cloned with it into FMU states; dropped on serialisation and after every step).
+    /// The sample evaluated for the last read of `u` at this communication point: fmi2DoStep
+    /// commits it, even if an input changed after the read. The command the host last read is
+    /// the one it applied, so the controller's history must hold that one. (A Jacobi master reads
+    /// all outputs before it sets the new inputs: committing a sample evaluated afresh from them
+    /// would put a command in the history that the plant never got, by g₀·Δy, which is ~100 V on
+    /// the default design, and the loop would run away. Committing the read one gives a
+    /// controller with one sample of sensor delay.) Evaluated on this very `ctrl` (cloned with
+    /// it into FMU states; dropped on serialisation and after every step).
     #[serde(skip)]
     pending: Option<Pending>,
-    /// The inputs `r`, `y` (bits) `pending` was evaluated with. A field of its own, so that the
-    /// evaluation is written straight into `pending` (a tuple around it made the sample go
-    /// through a temporary copied with wide loads over narrow stores, which stalls the read).
-    #[serde(skip)]
-    pending_inputs: (u64, u64),
 }
 
 fn mode_of(i: i32) -> Option<Mode> {
@@ -194,7 +194,7 @@ impl FmuModel for EpaController {
             values.set_real(VR_G + i as u32, d.g.get(i).copied().unwrap_or(0.0));
         }
         values.set_real(VR_H, d.h);
-        Ok(EpaController { ctrl, pending: None, pending_inputs: (0, 0) })
+        Ok(EpaController { ctrl, pending: None })
     }
 
     fn sample_period(&self) -> f64 {
@@ -203,9 +203,8 @@ impl FmuModel for EpaController {
 
     #[inline]
     fn outputs(&mut self, values: &mut Values) -> Result<(), ModelError> {
-        // u(t_k) without committing the sample: the host may read again, or change inputs first.
+        // u(t_k) without committing the sample: the host may change inputs and read again.
         let (r, y) = (values.real(VR_R), values.real(VR_Y));
-        self.pending_inputs = (r.to_bits(), y.to_bits());
         let u = self.ctrl.evaluate_into(r, y, &mut self.pending);
         // An overflow holds the valve at null (u = 0): only then is the sample's kind looked at.
         if u == 0.0 && self.pending.as_ref().is_some_and(|p| p.overflowed()) {
@@ -219,8 +218,8 @@ impl FmuModel for EpaController {
     fn step(&mut self, values: &mut Values) -> Result<(), ModelError> {
         let (r, y) = (values.real(VR_R), values.real(VR_Y));
         let p = match self.pending.take() {
-            Some(p) if self.pending_inputs == (r.to_bits(), y.to_bits()) => p,
-            _ => evaluate_afresh(&self.ctrl, r, y),
+            Some(p) => p,
+            None => evaluate_afresh(&self.ctrl, r, y),
         };
         if p.overflowed() {
             return Err(overflowed(r, y));
@@ -233,8 +232,7 @@ impl FmuModel for EpaController {
     }
 }
 
-/// A step without a matching read of `u` (the host changed an input after reading, or did not
-/// read): evaluated here, out of line, so that the usual read-then-step `step` stays small enough to inline into
+/// A step without a read of `u` at this communication point: evaluated here, out of line, so that the usual read-then-step `step` stays small enough to inline into
 /// fmi2DoStep.
 #[inline(never)]
 fn evaluate_afresh(ctrl: &Controller, r: f64, y: f64) -> Pending {
@@ -269,7 +267,10 @@ names and value references as in <code>EpaPlant</code>.</p>
 DE = e &gt; 0: at r = y exactly it sends about lc·b_l, inside the dead zone, so the valve stays shut). The command
 is limited to <code>±u_max</code>.</p>
 <p>At a communication point t<sub>k</sub>, reading <code>u</code> computes u(t<sub>k</sub>) from the inputs set at
-t<sub>k</sub> (reading again after changing an input recomputes it); <code>fmi2DoStep</code> commits that sample. Finite inputs whose command overflows (a non-finite
+t<sub>k</sub> (reading again after changing an input recomputes it); <code>fmi2DoStep</code> commits the sample of
+the last read, also when an input changed after it (a Jacobi master reads before it sets): the controller's history
+keeps the command the host applied, so a Jacobi master gets one sample of sensor delay, not a runaway. With no
+read, <code>fmi2DoStep</code> takes the sample from the inputs as set. Finite inputs whose command overflows (a non-finite
 <code>u_pp</code>) are an error, reported on that read or step; the native loop on the rig holds the valve at null
 instead.</p>
 "#;
@@ -284,9 +285,10 @@ mod tests {
         check_model(&EpaController::info()).unwrap();
     }
 
-    /// `outputs` peeks: reading `u`, changing an input and reading again, or
-    /// stepping after an input changed without a re-read, must leave exactly the state of a
-    /// native controller that only ever saw the inputs of each `step`.
+    /// `outputs` peeks: reading `u`, changing an input and reading again, or stepping after an
+    /// input changed without a re-read, must leave exactly the state of a native controller that
+    /// stepped with the inputs of the last read (the command the host applied), or with the
+    /// inputs as set when nothing was read.
     #[test]
     fn reading_u_never_changes_what_step_commits() {
         let info = EpaController::info();
@@ -309,9 +311,11 @@ mod tests {
                     u_of(&mut fmu, &mut values, 0.5, -0.2);
                     assert_eq!(u_of(&mut fmu, &mut values, r, y).to_bits(), native.clone().step(r, y).to_bits());
                 }
-                // read with other inputs, then step with the real ones without reading again
+                // the Jacobi pattern: read (with the previous inputs), then set the new ones and
+                // step without reading again: the read sample is the one committed
                 2 => {
-                    u_of(&mut fmu, &mut values, 0.5, -0.2);
+                    let read = u_of(&mut fmu, &mut values, 0.5, -0.2);
+                    assert_eq!(read.to_bits(), native.clone().step(0.5, -0.2).to_bits());
                     values.set_real(VR_R, r);
                     values.set_real(VR_Y, y);
                 }
@@ -322,7 +326,11 @@ mod tests {
                 }
             }
             fmu.step(&mut values).unwrap();
-            native.step(r, y);
+            if k % 4 == 2 {
+                native.step(0.5, -0.2);
+            } else {
+                native.step(r, y);
+            }
             // Same committed state: the next command agrees bit for bit.
             assert_eq!(fmu.ctrl.clone().step(0.1, y).to_bits(), native.clone().step(0.1, y).to_bits(), "k = {k}");
         }

@@ -42,9 +42,12 @@ def native_loop_binary() -> pathlib.Path:
     return p
 
 
-def native_loop(mode: str, step: float, duration: float, sets=()) -> dict:
-    """Run examples/native_loop.rs and return its columns time, r, u, y."""
+def native_loop(mode: str, step: float, duration: float, sets=(), jacobi=False) -> dict:
+    """Run examples/native_loop.rs and return its columns time, r, u, y (`jacobi`: the controller
+    sees the previous sample's y, as under a Jacobi master)."""
     cmd = [str(native_loop_binary()), "--mode", mode, "--step", repr(step), "--duration", repr(duration)]
+    if jacobi:
+        cmd.append("--jacobi")
     for k, v in sets:
         cmd += ["--set", f"{k}={v!r}"]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
