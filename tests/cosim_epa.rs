@@ -20,6 +20,29 @@ fn fmu_dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target").join("fmu"))
 }
 
+/// The controller + plant loop through the Rust master: a step of `d` m at `t_step` s, until
+/// `stop` s, communication step `ts`; the rows `time, r, u, y`.
+fn run_epa_loop(ctrl: &Fmu, plant: &Fmu, scheme: Scheme, ts: f64, (d, t_step, stop): (f64, f64, f64)) -> Vec<Vec<f64>> {
+    let cfg = MasterConfig {
+        connections: vec![
+            "EpaPlant.y -> EpaController.y".parse().unwrap(),
+            "EpaController.u -> EpaPlant.u".parse().unwrap(),
+        ],
+        inputs: vec![("EpaController.r".parse().unwrap(), Signal::step(0.0, d, t_step))],
+        stop: Some(stop),
+        step: Some(ts),
+        scheme,
+        ..Default::default()
+    };
+    let mut m =
+        Master::new(vec![ctrl.instantiate("EpaController").unwrap(), plant.instantiate("EpaPlant").unwrap()], &cfg)
+            .unwrap();
+    assert_eq!(m.columns(), ["time", "r", "u", "y"]);
+    let mut rows = Vec::new();
+    m.run(|r| rows.push(r.to_vec())).unwrap();
+    rows
+}
+
 #[test]
 #[ignore = "needs target/fmu/EpaController.fmu and EpaPlant.fmu from ./fmu-build/build.sh"]
 fn epa_loop_through_fmi_matches_the_native_loop() {
@@ -30,23 +53,7 @@ fn epa_loop_through_fmi_matches_the_native_loop() {
     let ts = native_ctrl.ts();
 
     let (d, t_step, stop) = (0.1, 0.5, 3.0);
-    let cfg = MasterConfig {
-        connections: vec![
-            "EpaPlant.y -> EpaController.y".parse().unwrap(),
-            "EpaController.u -> EpaPlant.u".parse().unwrap(),
-        ],
-        inputs: vec![("EpaController.r".parse().unwrap(), Signal::step(0.0, d, t_step))],
-        stop: Some(stop),
-        step: Some(ts),
-        scheme: Scheme::GaussSeidel,
-        ..Default::default()
-    };
-    let mut m =
-        Master::new(vec![ctrl.instantiate("EpaController").unwrap(), plant.instantiate("EpaPlant").unwrap()], &cfg)
-            .unwrap();
-    assert_eq!(m.columns(), ["time", "r", "u", "y"]);
-    let mut rows = Vec::new();
-    m.run(|r| rows.push(r.to_vec())).unwrap();
+    let rows = run_epa_loop(&ctrl, &plant, Scheme::GaussSeidel, ts, (d, t_step, stop));
 
     let r = step_reference(ts, 0.0, d, t_step, stop);
     let native = closed_loop(&mut native_plant, &mut native_ctrl, &r);
@@ -166,23 +173,7 @@ fn a_jacobi_master_gets_the_native_loop_with_one_sample_of_sensor_delay() {
     let (mut native_ctrl, mut native_plant) = epa_native::native_pair(ctrl.info(), plant.info()).unwrap();
     let ts = native_ctrl.ts();
     let (d, t_step, stop) = (0.1, 0.5, 3.0);
-    let cfg = MasterConfig {
-        connections: vec![
-            "EpaPlant.y -> EpaController.y".parse().unwrap(),
-            "EpaController.u -> EpaPlant.u".parse().unwrap(),
-        ],
-        inputs: vec![("EpaController.r".parse().unwrap(), Signal::step(0.0, d, t_step))],
-        stop: Some(stop),
-        step: Some(ts),
-        scheme: Scheme::Jacobi,
-        ..Default::default()
-    };
-    let mut m =
-        Master::new(vec![ctrl.instantiate("EpaController").unwrap(), plant.instantiate("EpaPlant").unwrap()], &cfg)
-            .unwrap();
-    assert_eq!(m.columns(), ["time", "r", "u", "y"]);
-    let mut rows = Vec::new();
-    m.run(|r| rows.push(r.to_vec())).unwrap();
+    let rows = run_epa_loop(&ctrl, &plant, Scheme::Jacobi, ts, (d, t_step, stop));
 
     // The controller's inputs start at their start values (r = 0, y = 0 = the plant's y0).
     let r = step_reference(ts, 0.0, d, t_step, stop);

@@ -10,7 +10,7 @@ use epa::control::Mode;
 use epa::cosim::{Connection, Scheme, Signal, VarPath};
 use epa::daq::{Injection, Profile};
 use epa::model::Plant;
-use epa::rig::{Effects, Rig, RigConfig};
+use epa::rig::{Effects, Rig, RigConfig, VOCABULARY};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -62,20 +62,12 @@ const TOKENS: [&str; 44] = [
     "\u{0}",
 ];
 
-const EFFECTS: [&str; 12] = [
-    "coulomb_friction",
-    "dead_time",
-    "valve_saturation",
-    "backlash",
-    "sensor_backlash",
-    "supply_pressure_drift",
-    "load_change",
-    "direction_asymmetry",
-    "air_compressibility",
-    "sensor_drift",
-    "end_stop",
-    "bogus",
-];
+/// Effect names as `--effect` takes them: the vocabulary, the sensor-side play, and a wrong one.
+fn effect_name(rng: &mut ChaCha8Rng) -> &'static str {
+    let extra = ["sensor_backlash", "bogus"];
+    let i = rng.gen_range(0..VOCABULARY.len() + extra.len());
+    VOCABULARY.get(i).copied().unwrap_or_else(|| extra[i - VOCABULARY.len()])
+}
 const NUMBERS: [&str; 12] = ["0", "1", "-1", "0.02", "3", "40", "0.5", "1e308", "-1e308", "1e-9", "nan", "x"];
 
 /// Random tokens, or (a third of the time) a template of a grammar filled with random numbers,
@@ -85,7 +77,7 @@ fn random_text(rng: &mut ChaCha8Rng) -> String {
     let (n1, n2, n3, n4) = (num(), num(), num(), num());
     if rng.gen_bool(1.0 / 3.0) {
         return match rng.gen_range(0..5) {
-            0 => format!("{}={n1}", EFFECTS[rng.gen_range(0..EFFECTS.len())]),
+            0 => format!("{}={n1}", effect_name(rng)),
             1 => format!("load_change={n1}:{n2}"),
             2 => format!("end_stop={n1}:{}:{n2}", ["upper", "lower", "middle"][rng.gen_range(0..3)]),
             3 => format!("{n1}@{n2},{n3}@{n4}"),
