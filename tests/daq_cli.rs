@@ -81,9 +81,10 @@ fn udp_in_real_time_matches_the_simulation() {
 
     let server = start_rig_server(dir.path(), "rt", &[]);
     let backend = format!("udp:{}", server.addr);
-    let o =
-        daq(&[&common[..], &["--backend", &backend, "--period", "0.01", "--realtime", "--out", net.to_str().unwrap()]]
-            .concat());
+    // A shared CI machine can deschedule the endpoint for a few periods: hold up to 100 ms
+    // (the host's own lateness limit) rather than fault; the held ticks are counted below.
+    let rt = ["--period", "0.01", "--realtime", "--max-stale", "10", "--out", net.to_str().unwrap()];
+    let o = daq(&[&common[..], &["--backend", &backend], &rt[..]].concat());
     let log = server.finish();
     assert!(o.status.success(), "{}", stderr(&o));
     println!("{}", String::from_utf8_lossy(&o.stdout));
@@ -139,9 +140,19 @@ fn udp_in_real_time_matches_the_simulation() {
 fn rig_server_faults_stop_the_valve_with_exit_code_1() {
     let dir = tempfile::tempdir().unwrap();
     let model = write_rig_model(dir.path());
-    for (fault, kind, tick) in [("stop@80", "stale", 81), ("nan@81", "not_finite", 80), ("late@81:30", "stale", 81)] {
-        let out = dir.path().join(format!("{kind}.csv"));
-        let server = start_rig_server(dir.path(), kind, &["--fault", fault]);
+    // Tick k reads sample k + 1 (the probe's answer is sample 1): after stop@80 tick 80 holds
+    // the position and tick 81 faults, or with --max-stale 5, ticks 80–83 hold and 84 faults.
+    // Only the late fault needs the wall clock; --fast waits up to 500 ms for each sample, so a
+    // loaded machine cannot turn the others into an earlier stale fault.
+    for (fault, kind, tick, max_stale, pace) in [
+        ("stop@80", "stale", 81, "2", "--fast"),
+        ("stop@80", "stale", 84, "5", "--fast"),
+        ("nan@81", "not_finite", 80, "2", "--fast"),
+        ("late@81:30", "stale", 81, "2", "--realtime"),
+    ] {
+        let name = format!("{kind}{max_stale}");
+        let out = dir.path().join(format!("{name}.csv"));
+        let server = start_rig_server(dir.path(), &name, &["--fault", fault]);
         let backend = format!("udp:{}", server.addr);
         let o = daq(&[
             "--native",
@@ -150,6 +161,9 @@ fn rig_server_faults_stop_the_valve_with_exit_code_1() {
             &backend,
             "--steps",
             "0.25@0,0.35@0.2",
+            "--max-stale",
+            max_stale,
+            pace,
             "--out",
             out.to_str().unwrap(),
         ]);
@@ -237,6 +251,8 @@ fn usage_errors_exit_2() {
         (vec!["--native", m, "--steps", "0.25@0", "--stuck-time", "NaN", "--out", o], "--stuck-time"),
         (vec!["--native", m, "--steps", "0.25@0", "--stuck-time", "-1", "--out", o], "--stuck-time"),
         (vec!["--native", m, "--steps", "0.25@0", "--stuck-u", "NaN", "--out", o], "--stuck-u"),
+        (vec!["--native", m, "--steps", "0.25@0", "--max-stale", "0", "--out", o], "expected 1 to 100 periods"),
+        (vec!["--native", m, "--steps", "0.25@0", "--max-stale", "101", "--out", o], "at most 1 s"),
         (vec!["--native", m, "--steps", "0.25@0", "--out", dir.path().to_str().unwrap()], "is a directory"),
     ] {
         let r = daq(&args);

@@ -124,6 +124,9 @@ fn udp_in_real_time_for_10_s_matches_the_cosimulation() {
         "--period",
         "0.01",
         "--realtime",
+        // A loaded machine can deschedule the endpoint for a few periods: hold, not fault.
+        "--max-stale",
+        "10",
         "--out",
         out.to_str().unwrap(),
     ]));

@@ -85,6 +85,16 @@ fn staleness_stroke_and_status_bits() {
     let mut w = Watchdog::new(cfg, TS, &sample(1, 0.2));
     assert_eq!(w.position(1, None), Ok(0.2), "one missing sample: hold");
     assert_eq!(w.position(2, None), Err(Fault::Stale { periods: 2 }));
+    // A longer limit holds that many periods less one; a fresh sample restarts the count.
+    let mut w = Watchdog::new(SafetyConfig { max_stale_periods: 4, ..cfg }, TS, &sample(1, 0.2));
+    for k in 1..4 {
+        assert_eq!(w.position(k, None), Ok(0.2), "tick {k}: held");
+    }
+    assert_eq!(w.position(4, Some(&sample(2, 0.21))), Ok(0.21));
+    for k in 5..8 {
+        assert_eq!(w.position(k, None), Ok(0.21), "tick {k}: held");
+    }
+    assert_eq!(w.position(8, None), Err(Fault::Stale { periods: 4 }));
     let w = Watchdog::new(cfg, TS, &sample(1, 0.2));
     assert!(w.check(&sample(2, 0.504)).is_ok(), "within the 5 mm margin");
     assert!(matches!(w.check(&sample(2, 0.506)), Err(Fault::OutOfStroke { .. })));
@@ -137,6 +147,7 @@ fn safety_settings_that_would_disable_a_check_are_refused() {
         (SafetyConfig { stroke: (0.0, f64::NAN), ..SafetyConfig::default() }, "stroke"),
         (SafetyConfig { u_max: f64::NAN, ..SafetyConfig::default() }, "u_max"),
         (SafetyConfig { slew: f64::NAN, ..SafetyConfig::default() }, "slew"),
+        (SafetyConfig { max_stale_periods: 0, ..SafetyConfig::default() }, "stale-sample limit"),
     ];
     for (cfg, name) in bad {
         let e = cfg.check().unwrap_err();

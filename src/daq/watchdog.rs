@@ -64,6 +64,9 @@ impl SafetyConfig {
                 return Err(format!("{name} must be a finite number ≥ 0 (got {v})"));
             }
         }
+        if self.max_stale_periods == 0 {
+            return Err("the stale-sample limit must be at least 1 period (1: no missed sample is held)".into());
+        }
         if !(self.u_max.is_finite() && self.u_max > 0.0) {
             return Err(format!("command limit u_max must be positive (got {})", self.u_max));
         }

@@ -30,10 +30,11 @@ instead) or udp:HOST:PORT (a DAQ endpoint speaking the EPA DAQ protocol, see
 `epa rig-server --help` and src/daq/protocol.rs).
 
 Safety: the valve goes to null (u = 0 V) in the same tick, with one line on stderr, when no fresh
-sample came for 2 periods (a sample is fresh when it arrives by half a period after the tick), a
-sample is NaN/Inf or outside --stroke (+5 mm), the position stays identical for --stuck-time
-while |u| >= --stuck-u, sample sequence numbers repeat or go back, the rig reports a fault, the
-controller fails, the host falls more than 100 ms behind its schedule, or on Ctrl-C/SIGTERM.
+sample came for --max-stale periods (default 2, at most 1 s; a sample is fresh when it arrives by
+half a period after the tick), a sample is NaN/Inf or outside --stroke (+5 mm), the position
+stays identical for --stuck-time while |u| >= --stuck-u, sample sequence numbers repeat or go
+back, the rig reports a fault, the controller fails, the host falls more than 100 ms behind its
+schedule, or on Ctrl-C/SIGTERM.
 A late tick is caught up (counted as a missed deadline). Then --on-fault stop ends the
 run; wait keeps sending null and recording to the end (it never re-arms). Every exit sends a
 final null command.
@@ -129,6 +130,10 @@ pub struct Args {
     /// Valid position range MIN,MAX in m.
     #[arg(long, default_value = "0,0.5", allow_hyphen_values = true)]
     pub stroke: String,
+
+    /// A fault when no fresh sample came for N periods (2: one missed sample is held).
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    pub max_stale: u32,
 
     /// Stuck-sensor time in s (0 = off).
     #[arg(long, default_value_t = 0.5)]
@@ -337,6 +342,15 @@ pub fn run(args: Args) -> CliResult {
         return Err(CliError::input(anyhow!("--backend `{}`: expected sim or udp:HOST:PORT", args.backend)));
     };
 
+    // Each held tick runs the controller on an old position; a second of that is no control.
+    let most_stale = (1.0 / ts + 1e-9).floor().clamp(1.0, f64::from(u32::MAX)) as u32;
+    if args.max_stale == 0 || args.max_stale > most_stale {
+        return Err(CliError::input(anyhow!(
+            "--max-stale {}: expected 1 to {most_stale} periods of {ts} s (at most 1 s on a held position)",
+            args.max_stale
+        )));
+    }
+
     let mut cfg = HostConfig::new(ts, ticks);
     cfg.realtime = !args.fast;
     cfg.on_fault = if args.on_fault == "wait" { OnFault::Wait } else { OnFault::Stop };
@@ -346,6 +360,7 @@ pub fn run(args: Args) -> CliResult {
         slew,
         stuck_time: args.stuck_time,
         stuck_u: args.stuck_u,
+        max_stale_periods: args.max_stale,
         ..SafetyConfig::default()
     };
 
