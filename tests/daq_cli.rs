@@ -204,6 +204,8 @@ fn sigterm_sends_null_and_sigkill_loses_at_most_100_ms() {
                 "0.25@0,0.35@0.2",
                 "--duration",
                 "30",
+                "--max-stale",
+                "10",
                 "--out",
                 out.to_str().unwrap(),
             ])

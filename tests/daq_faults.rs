@@ -55,8 +55,16 @@ fn run_with(
     Outcome { report, rec, status, logs, commands }
 }
 
+/// Faults other than staleness hold through up to 10 periods without a sample, so that a loaded
+/// machine descheduling the endpoint cannot pre-empt the fault under test with a stale one.
 fn run_fault(name: &str, inj: Injection) -> Outcome {
-    run_with(name, "0.25@0", vec![inj], 200, OnFault::Stop, |_| {}, Arc::new(AtomicBool::new(false)))
+    let about_time = matches!(inj, Injection::Stop { .. } | Injection::Late { .. });
+    let tweak = move |c: &mut HostConfig| {
+        if !about_time {
+            c.safety.max_stale_periods = 10;
+        }
+    };
+    run_with(name, "0.25@0", vec![inj], 200, OnFault::Stop, tweak, Arc::new(AtomicBool::new(false)))
 }
 
 /// The valve went to null at the fault tick and stayed there; everything before was enabled.
@@ -140,7 +148,10 @@ fn stuck_sensor_while_commanding_motion() {
         vec![Injection::Stuck { from: 56 }],
         200,
         OnFault::Stop,
-        |c| c.safety.stuck_time = 0.2,
+        |c| {
+            c.safety.stuck_time = 0.2;
+            c.safety.max_stale_periods = 10;
+        },
         Arc::new(AtomicBool::new(false)),
     );
     assert_nulled(&o, "stuck_sensor", 75..=75, "unchanged for 0.200 s");
@@ -177,7 +188,8 @@ fn interrupt_sends_null_and_stops() {
         std::thread::sleep(std::time::Duration::from_millis(800));
         s2.store(true, Ordering::SeqCst);
     });
-    let o = run_with("interrupt", "0.25@0", vec![], 1000, OnFault::Wait, |_| {}, stop);
+    let tolerant = |c: &mut HostConfig| c.safety.max_stale_periods = 10;
+    let o = run_with("interrupt", "0.25@0", vec![], 1000, OnFault::Wait, tolerant, stop);
     t.join().unwrap();
     let f = o.report.fault.as_ref().unwrap();
     assert_eq!(f.kind, "interrupted");

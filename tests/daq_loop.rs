@@ -160,6 +160,9 @@ fn streaming_endpoint_in_real_time() {
     let server = spawn_server(dir.path(), "stream", 0.1, ServerMode::Streaming, vec![]);
     let mut cfg = HostConfig::new(TS, 150);
     cfg.realtime = true;
+    // Host and rig clocks are not synchronised, and either can be descheduled on a loaded
+    // machine: hold up to 5 periods rather than fault.
+    cfg.safety.max_stale_periods = 5;
     let mut backend = UdpBackend::connect(&server.addr.to_string()).unwrap();
     let mut ctrl = FnController::new("P + inverse dead-zone", p_control);
     let mut rec = Recorder::create(&out, TS).unwrap();
@@ -171,8 +174,7 @@ fn streaming_endpoint_in_real_time() {
     drop(rec);
     server.handle.join().unwrap();
     assert!(report.completed, "{report:?}");
-    // Host and rig clocks are not synchronised: a sample delayed past the receive window makes a
-    // tick stale (held), never two in a row here (that would be a fault).
+    // A sample delayed past the receive window makes a tick stale (held), counted here.
     println!("streaming: {} stale ticks of 150, {} lost", report.stale_ticks, report.lost_samples);
     let rec = Recording::read_csv(&out).unwrap();
     // The loop closes through the rig's own clock: the piston gets to the target.
