@@ -81,9 +81,10 @@ fn udp_in_real_time_matches_the_simulation() {
 
     let server = start_rig_server(dir.path(), "rt", &[]);
     let backend = format!("udp:{}", server.addr);
-    // A shared CI machine can deschedule the endpoint for a few periods: hold up to 100 ms
-    // (the host's own lateness limit) rather than fault; the held ticks are counted below.
-    let rt = ["--period", "0.01", "--realtime", "--max-stale", "10", "--out", net.to_str().unwrap()];
+    // A shared CI machine can deschedule the endpoint or the host itself (160 ms seen): hold up to
+    // 100 ms without a sample and catch up to 1 s of lateness rather than fault. The comparison
+    // below is exact up to the first stale tick and within tolerance after it.
+    let rt = ["--period", "0.01", "--realtime", "--max-stale", "10", "--max-late", "1", "--out", net.to_str().unwrap()];
     let o = daq(&[&common[..], &["--backend", &backend], &rt[..]].concat());
     let log = server.finish();
     assert!(o.status.success(), "{}", stderr(&o));
@@ -206,6 +207,8 @@ fn sigterm_sends_null_and_sigkill_loses_at_most_100_ms() {
                 "30",
                 "--max-stale",
                 "10",
+                "--max-late",
+                "1",
                 "--out",
                 out.to_str().unwrap(),
             ])
@@ -255,6 +258,8 @@ fn usage_errors_exit_2() {
         (vec!["--native", m, "--steps", "0.25@0", "--stuck-u", "NaN", "--out", o], "--stuck-u"),
         (vec!["--native", m, "--steps", "0.25@0", "--max-stale", "0", "--out", o], "expected 1 to 100 periods"),
         (vec!["--native", m, "--steps", "0.25@0", "--max-stale", "101", "--out", o], "at most 1 s"),
+        (vec!["--native", m, "--steps", "0.25@0", "--max-late", "0", "--out", o], "--max-late"),
+        (vec!["--native", m, "--steps", "0.25@0", "--max-late", "NaN", "--out", o], "--max-late"),
         (vec!["--native", m, "--steps", "0.25@0", "--out", dir.path().to_str().unwrap()], "is a directory"),
     ] {
         let r = daq(&args);

@@ -55,13 +55,19 @@ fn run_with(
     Outcome { report, rec, status, logs, commands }
 }
 
-/// Faults other than staleness hold through up to 10 periods without a sample, so that a loaded
-/// machine descheduling the endpoint cannot pre-empt the fault under test with a stale one.
+/// For faults other than staleness: hold through up to 10 periods without a sample and catch up
+/// to 1 s of lateness, so that a loaded machine descheduling the endpoint or the host cannot
+/// pre-empt the fault under test with a stale or overrun one.
+fn tolerate_stalls(c: &mut HostConfig) {
+    c.safety.max_stale_periods = 10;
+    c.max_late = std::time::Duration::from_secs(1);
+}
+
 fn run_fault(name: &str, inj: Injection) -> Outcome {
     let about_time = matches!(inj, Injection::Stop { .. } | Injection::Late { .. });
     let tweak = move |c: &mut HostConfig| {
         if !about_time {
-            c.safety.max_stale_periods = 10;
+            tolerate_stalls(c);
         }
     };
     run_with(name, "0.25@0", vec![inj], 200, OnFault::Stop, tweak, Arc::new(AtomicBool::new(false)))
@@ -150,7 +156,7 @@ fn stuck_sensor_while_commanding_motion() {
         OnFault::Stop,
         |c| {
             c.safety.stuck_time = 0.2;
-            c.safety.max_stale_periods = 10;
+            tolerate_stalls(c);
         },
         Arc::new(AtomicBool::new(false)),
     );
@@ -188,8 +194,7 @@ fn interrupt_sends_null_and_stops() {
         std::thread::sleep(std::time::Duration::from_millis(800));
         s2.store(true, Ordering::SeqCst);
     });
-    let tolerant = |c: &mut HostConfig| c.safety.max_stale_periods = 10;
-    let o = run_with("interrupt", "0.25@0", vec![], 1000, OnFault::Wait, tolerant, stop);
+    let o = run_with("interrupt", "0.25@0", vec![], 1000, OnFault::Wait, tolerate_stalls, stop);
     t.join().unwrap();
     let f = o.report.fault.as_ref().unwrap();
     assert_eq!(f.kind, "interrupted");

@@ -124,9 +124,12 @@ fn udp_in_real_time_for_10_s_matches_the_cosimulation() {
         "--period",
         "0.01",
         "--realtime",
-        // A loaded machine can deschedule the endpoint for a few periods: hold, not fault.
+        // A loaded machine can deschedule the endpoint or the host (160 ms seen): hold and catch
+        // up, not fault.
         "--max-stale",
         "10",
+        "--max-late",
+        "1",
         "--out",
         out.to_str().unwrap(),
     ]));

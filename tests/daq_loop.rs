@@ -114,6 +114,7 @@ fn one_millisecond_period_in_real_time_and_over_udp() {
     let out = dir.path().join("rt1ms.csv");
     let mut cfg = HostConfig::new(ts, n);
     cfg.realtime = true;
+    cfg.max_late = std::time::Duration::from_secs(1); // a loaded machine's stall is caught up
     let mut backend = SimBackend::new(Box::new(epa::model::HammersteinSim::new(m.clone(), ts, 0.1)), "toy at 1 ms");
     let mut ctrl = FnController::new("P", p_control);
     let mut rec = Recorder::create(&out, ts).unwrap();
@@ -161,8 +162,9 @@ fn streaming_endpoint_in_real_time() {
     let mut cfg = HostConfig::new(TS, 150);
     cfg.realtime = true;
     // Host and rig clocks are not synchronised, and either can be descheduled on a loaded
-    // machine: hold up to 5 periods rather than fault.
+    // machine: hold up to 5 periods and catch up to 1 s rather than fault.
     cfg.safety.max_stale_periods = 5;
+    cfg.max_late = std::time::Duration::from_secs(1);
     let mut backend = UdpBackend::connect(&server.addr.to_string()).unwrap();
     let mut ctrl = FnController::new("P + inverse dead-zone", p_control);
     let mut rec = Recorder::create(&out, TS).unwrap();
@@ -179,4 +181,51 @@ fn streaming_endpoint_in_real_time() {
     let rec = Recording::read_csv(&out).unwrap();
     // The loop closes through the rig's own clock: the piston gets to the target.
     assert_relative_eq!(*rec.y.last().unwrap(), 0.20, epsilon = 0.003);
+}
+
+/// A controller that stalls the host for 250 ms at tick 50: the next tick starts ~240 ms late,
+/// an overrun fault under the default 100 ms limit. Under a 1 s limit the host catches the
+/// missed ticks up, and with a plant in process the numbers are those of the plain closed loop.
+#[test]
+fn a_stalled_host_is_an_overrun_unless_the_limit_allows_it() {
+    let n = 100;
+    let run_stalled = |max_late: Option<std::time::Duration>| {
+        let mut cfg = HostConfig::new(TS, n as u64);
+        cfg.realtime = true;
+        if let Some(d) = max_late {
+            cfg.max_late = d;
+        }
+        let mut calls = 0u32;
+        let mut ctrl = FnController::new("P, stalling once", move |t, r, y| {
+            calls += 1;
+            if calls == 51 {
+                std::thread::sleep(std::time::Duration::from_millis(250));
+            }
+            p_control(t, r, y)
+        });
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("stall.csv");
+        let mut backend = SimBackend::new(Box::new(plant(0.1)), "Hammerstein");
+        let mut rec = Recorder::create(&out, TS).unwrap();
+        let report =
+            daq::run(&cfg, &mut ctrl, &mut backend, &profile(), Some(&mut rec), &AtomicBool::new(false), &mut |m| {
+                eprintln!("{m}")
+            })
+            .unwrap();
+        drop(rec);
+        (report, Recording::read_csv(&out).unwrap())
+    };
+
+    let (report, rec) = run_stalled(None);
+    let f = report.fault.as_ref().expect("an overrun fault");
+    assert_eq!((f.kind, f.tick), ("overrun", 51), "{report:?}");
+    assert!(f.message.contains("after its deadline"), "{}", f.message);
+    assert_eq!(rec.len(), 52);
+    assert_eq!(rec.u[51], 0.0, "the valve went to null in the tick the lateness was seen");
+
+    let (report, rec) = run_stalled(Some(std::time::Duration::from_secs(1)));
+    assert!(report.completed, "{report:?}");
+    assert!(report.timing.missed_deadlines >= 1, "{:?}", report.timing);
+    assert!(report.timing.jitter.max_us > 200e3, "tick 51 started late: {:?}", report.timing.jitter);
+    assert_same_loop(&rec, &reference(n));
 }

@@ -33,8 +33,8 @@ Safety: the valve goes to null (u = 0 V) in the same tick, with one line on stde
 sample came for --max-stale periods (default 2, at most 1 s; a sample is fresh when it arrives by
 half a period after the tick), a sample is NaN/Inf or outside --stroke (+5 mm), the position
 stays identical for --stuck-time while |u| >= --stuck-u, sample sequence numbers repeat or go
-back, the rig reports a fault, the controller fails, the host falls more than 100 ms behind its
-schedule, or on Ctrl-C/SIGTERM.
+back, the rig reports a fault, the controller fails, the host falls more than --max-late
+(default 0.1 s) behind its schedule, or on Ctrl-C/SIGTERM.
 A late tick is caught up (counted as a missed deadline). Then --on-fault stop ends the
 run; wait keeps sending null and recording to the end (it never re-arms). Every exit sends a
 final null command.
@@ -134,6 +134,10 @@ pub struct Args {
     /// A fault when no fresh sample came for N periods (2: one missed sample is held).
     #[arg(long, value_name = "N", default_value_t = 2)]
     pub max_stale: u32,
+
+    /// A fault when a tick starts this many seconds after its deadline (the host cannot keep time).
+    #[arg(long, value_name = "S", default_value_t = 0.1)]
+    pub max_late: f64,
 
     /// Stuck-sensor time in s (0 = off).
     #[arg(long, default_value_t = 0.5)]
@@ -351,8 +355,13 @@ pub fn run(args: Args) -> CliResult {
         )));
     }
 
+    if !(args.max_late.is_finite() && args.max_late > 0.0 && args.max_late <= 60.0) {
+        return Err(CliError::input(anyhow!("--max-late must be between 0 and 60 s (got {})", args.max_late)));
+    }
+
     let mut cfg = HostConfig::new(ts, ticks);
     cfg.realtime = !args.fast;
+    cfg.max_late = Duration::from_secs_f64(args.max_late);
     cfg.on_fault = if args.on_fault == "wait" { OnFault::Wait } else { OnFault::Stop };
     cfg.safety = SafetyConfig {
         stroke,
