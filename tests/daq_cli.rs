@@ -164,6 +164,8 @@ fn rig_server_faults_stop_the_valve_with_exit_code_1() {
             "0.25@0,0.35@0.2",
             "--max-stale",
             max_stale,
+            "--max-late", // a late host makes no sample stale in lockstep: catch up, not fault
+            "1",
             pace,
             "--out",
             out.to_str().unwrap(),

@@ -55,18 +55,21 @@ fn run_with(
     Outcome { report, rec, status, logs, commands }
 }
 
-/// For faults other than staleness: hold through up to 10 periods without a sample and catch up
-/// to 1 s of lateness, so that a loaded machine descheduling the endpoint or the host cannot
-/// pre-empt the fault under test with a stale or overrun one.
+/// Catch up to 1 s of host lateness and, for faults other than staleness, hold through up to 10
+/// periods without a sample: a loaded machine descheduling the host or the endpoint must not
+/// pre-empt the fault under test with an overrun or stale one. (In lockstep a late host makes
+/// no sample stale: each command is answered, and the receive window counts from the send.)
 fn tolerate_stalls(c: &mut HostConfig) {
     c.safety.max_stale_periods = 10;
     c.max_late = std::time::Duration::from_secs(1);
 }
 
 fn run_fault(name: &str, inj: Injection) -> Outcome {
-    let about_time = matches!(inj, Injection::Stop { .. } | Injection::Late { .. });
+    let about_staleness = matches!(inj, Injection::Stop { .. } | Injection::Late { .. });
     let tweak = move |c: &mut HostConfig| {
-        if !about_time {
+        if about_staleness {
+            c.max_late = std::time::Duration::from_secs(1);
+        } else {
             tolerate_stalls(c);
         }
     };
@@ -171,7 +174,7 @@ fn wait_mode_holds_null_and_keeps_recording() {
         vec![Injection::Stop { after: 50 }],
         100,
         OnFault::Wait,
-        |_| {},
+        |c| c.max_late = std::time::Duration::from_secs(1),
         Arc::new(AtomicBool::new(false)),
     );
     let f = o.report.fault.as_ref().unwrap();
