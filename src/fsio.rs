@@ -7,47 +7,53 @@
 //! would. Every error names the file.
 //!
 //! A process killed by a signal runs no destructors, so the temporary files being written are
-//! also listed here: [`remove_partial_files`] (the `epa` binary's Ctrl-C/SIGTERM handler) removes
-//! them, and an interrupted run leaves its outputs as they were, with no `.partial` beside them.
+//! also listed here, with any other temporary path registered as a [`Temporary`] (an FMU's
+//! unpacked directory): [`remove_temporaries`] (the `epa` binary's Ctrl-C/SIGTERM handler)
+//! removes them, and an interrupted run leaves its outputs as they were, with no `.partial`
+//! beside them and nothing of its own in the temporary directory.
 
 use std::fs::{File, OpenOptions};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-/// The temporary files being written now (registered while they exist).
+/// The temporary files being written now, and other temporary paths (registered while they exist).
 static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
 fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     LIVE.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
-/// Remove every temporary file still being written (for a signal handler, before exiting: the
-/// targets are left as they were). Returns how many were removed.
-pub fn remove_partial_files() -> usize {
-    remove_partial_files_where(|_| true)
+/// Remove every temporary file still being written, and every registered temporary directory
+/// (for a signal handler, before exiting: the targets are left as they were). Returns how many
+/// were removed.
+pub fn remove_temporaries() -> usize {
+    remove_temporaries_where(|_| true)
 }
 
-fn remove_partial_files_where(pick: impl Fn(&Path) -> bool) -> usize {
-    live().iter().filter(|p| pick(p) && std::fs::remove_file(p).is_ok()).count()
+fn remove_temporaries_where(pick: impl Fn(&Path) -> bool) -> usize {
+    let remove = |p: &Path| if p.is_dir() { std::fs::remove_dir_all(p) } else { std::fs::remove_file(p) };
+    live().iter().filter(|p| pick(p) && remove(p).is_ok()).count()
 }
 
 #[cfg(test)]
-fn partial_files() -> Vec<PathBuf> {
+pub(crate) fn temporaries() -> Vec<PathBuf> {
     live().clone()
 }
 
-/// A temporary file's registration in [`LIVE`], dropped after the file is persisted or removed.
-struct Registered(PathBuf);
+/// A temporary path's registration in [`LIVE`]: made when the path is created, dropped after it
+/// is removed (or persisted). The owner removes it; the registration only tells the signal
+/// handler what to remove if the owner never gets to.
+pub struct Temporary(PathBuf);
 
-impl Registered {
-    fn new(path: &Path) -> Self {
+impl Temporary {
+    pub fn register(path: &Path) -> Self {
         live().push(path.to_path_buf());
-        Registered(path.to_path_buf())
+        Temporary(path.to_path_buf())
     }
 }
 
-impl Drop for Registered {
+impl Drop for Temporary {
     fn drop(&mut self) {
         let mut l = live();
         if let Some(i) = l.iter().position(|p| *p == self.0) {
@@ -66,7 +72,7 @@ pub struct AtomicFile {
 
 enum Sink {
     /// Fields drop in order: the file is removed (unless persisted) before it is unregistered.
-    Temp(tempfile::NamedTempFile, Registered),
+    Temp(tempfile::NamedTempFile, Temporary),
     InPlace(File),
 }
 
@@ -166,7 +172,7 @@ impl AtomicFile {
     pub fn create(path: &Path) -> io::Result<Self> {
         let sink = match temp_for(path, "")? {
             Some(t) => {
-                let reg = Registered::new(t.path());
+                let reg = Temporary::register(t.path());
                 Sink::Temp(t, reg)
             }
             None => Sink::InPlace(File::create(path).map_err(|e| named(path, e))?),
@@ -210,7 +216,7 @@ pub fn write_by_path(path: &Path, render: impl FnOnce(&Path) -> Result<(), Strin
     let ext = path.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
     match temp_for(path, &ext).map_err(|e| e.to_string())? {
         Some(t) => {
-            let _reg = Registered::new(t.path()); // dropped last: after the file is gone or in place
+            let _reg = Temporary::register(t.path()); // dropped last: after the file is gone or in place
             let tmp = t.into_temp_path();
             render(&tmp)?;
             tmp.persist(path).map_err(|e| named(path, e.error).to_string())
@@ -297,11 +303,11 @@ mod tests {
 
     /// The temporary files of this directory that the registry lists.
     fn listed(dir: &Path) -> Vec<PathBuf> {
-        partial_files().into_iter().filter(|p| p.starts_with(dir)).collect()
+        temporaries().into_iter().filter(|p| p.starts_with(dir)).collect()
     }
 
     #[test]
-    fn temporary_files_are_listed_while_written_and_removable_by_the_signal_handler() {
+    fn temporaries_are_listed_while_they_exist_and_removable_by_the_signal_handler() {
         let dir = tempfile::tempdir().unwrap();
         let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.csv"));
         std::fs::write(&a, "old a").unwrap();
@@ -314,7 +320,7 @@ mod tests {
 
         // What the Ctrl-C handler does before it exits (here only to this test's files: other
         // tests write beside it in this process): the targets stay as they were.
-        assert_eq!(remove_partial_files_where(|p| p.starts_with(dir.path())), 2);
+        assert_eq!(remove_temporaries_where(|p| p.starts_with(dir.path())), 2);
         assert!(open.iter().all(|p| !p.exists()));
         assert_eq!(std::fs::read_to_string(&a).unwrap(), "old a");
         assert!(!b.exists());
@@ -328,6 +334,17 @@ mod tests {
         f.commit().unwrap();
         assert_eq!(listed(dir.path()), Vec::<PathBuf>::new());
         assert_eq!(names(dir.path()), ["a.csv", "b.csv"]);
+
+        // A registered directory (an FMU's unpacked files) goes too, with its contents.
+        let unpacked = dir.path().join("unpacked");
+        std::fs::create_dir_all(unpacked.join("binaries")).unwrap();
+        std::fs::write(unpacked.join("binaries").join("m.so"), b"elf").unwrap();
+        let reg = Temporary::register(&unpacked);
+        assert_eq!(listed(dir.path()), [unpacked.clone()]);
+        assert_eq!(remove_temporaries_where(|p| p.starts_with(dir.path())), 1);
+        assert!(!unpacked.exists());
+        drop(reg);
+        assert_eq!(listed(dir.path()), Vec::<PathBuf>::new());
     }
 
     #[test]

@@ -257,12 +257,18 @@ fn a_valve_fmu_with_its_own_step_joins_the_loop() {
 }
 
 /// Ctrl-C (or SIGTERM) in the middle of writing: `epa` exits 130 at once, the earlier output is
-/// as it was, and no half-written `.partial` is left beside it (a signal runs no destructors:
-/// the handler removes the temporary files the run had open).
+/// as it was, no half-written `.partial` is left beside it, and the FMUs' unpacked directories
+/// are gone from the temporary directory (a signal runs no destructors: the handler removes the
+/// temporary paths the run had made).
 #[cfg(unix)]
 #[test]
 fn an_interrupted_run_leaves_the_earlier_output_and_no_partial_file() {
     let d = tempfile::tempdir().unwrap();
+    let tmp = d.path().join("tmp"); // the run's own temporary directory, to see what it leaves
+    std::fs::create_dir(&tmp).unwrap();
+    let in_tmp = || -> Vec<String> {
+        std::fs::read_dir(&tmp).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect()
+    };
     c_fmu::build_pair(d.path()).unwrap();
     std::fs::write(d.path().join("loop.csv"), "the earlier output\n").unwrap();
     let partials = || -> Vec<String> {
@@ -277,6 +283,7 @@ fn an_interrupted_run_leaves_the_earlier_output_and_no_partial_file() {
         let child = Command::new(env!("CARGO_BIN_EXE_epa"))
             .args(loop_args(&["--stop", "100000", "--out", "loop.csv"]))
             .current_dir(d.path())
+            .env("TMPDIR", &tmp)
             .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap();
@@ -285,6 +292,7 @@ fn an_interrupted_run_leaves_the_earlier_output_and_no_partial_file() {
             assert!(t0.elapsed().as_secs() < 30, "no temporary output appeared");
             std::thread::sleep(std::time::Duration::from_millis(20));
         }
+        assert_eq!(in_tmp().len(), 2, "both FMUs unpacked in the run's TMPDIR: {:?}", in_tmp());
         // SAFETY: kill(2) on our own child's pid.
         assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, signal) }, 0);
         let out = child.wait_with_output().unwrap();
@@ -292,6 +300,7 @@ fn an_interrupted_run_leaves_the_earlier_output_and_no_partial_file() {
         assert_eq!(out.status.code(), Some(130), "signal {signal}: {err}");
         assert!(err.contains("interrupted"), "{err}");
         assert_eq!(partials(), Vec::<String>::new(), "signal {signal}");
+        assert_eq!(in_tmp(), Vec::<String>::new(), "signal {signal}: left in the temporary directory");
         assert_eq!(std::fs::read_to_string(d.path().join("loop.csv")).unwrap(), "the earlier output\n");
     }
 }

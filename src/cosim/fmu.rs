@@ -18,8 +18,11 @@ use super::instance::{Instance, InstanceOptions};
 /// FMI 2.0 platform folder of this build.
 pub const PLATFORM: &str = "linux64";
 
-/// A directory removed (recursively) on drop.
-struct TempDir(PathBuf);
+/// A directory removed (recursively) on drop, and by the Ctrl-C handler if the drop never comes.
+struct TempDir {
+    path: PathBuf,
+    _listed: crate::fsio::Temporary,
+}
 
 impl TempDir {
     fn new(stem: &str) -> std::io::Result<TempDir> {
@@ -34,7 +37,10 @@ impl TempDir {
                 .unwrap_or(0);
             let dir = base.join(format!("epa-fmu-{clean}-{}-{n}-{nanos:x}", std::process::id()));
             match std::fs::create_dir(&dir) {
-                Ok(()) => return Ok(TempDir(dir)),
+                Ok(()) => {
+                    let listed = crate::fsio::Temporary::register(&dir);
+                    return Ok(TempDir { path: dir, _listed: listed });
+                }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
                 Err(e) => return Err(e),
             }
@@ -44,7 +50,7 @@ impl TempDir {
 
 impl Drop for TempDir {
     fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
+        let _ = std::fs::remove_dir_all(&self.path);
     }
 }
 
@@ -94,25 +100,25 @@ impl Fmu {
         }
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("fmu");
         let dir = TempDir::new(stem).map_err(io)?;
-        archive.extract(&dir.0).map_err(|e| CosimError::Unpack { path: path.to_owned(), cause: e })?;
-        let md_path = dir.0.join("modelDescription.xml");
+        archive.extract(&dir.path).map_err(|e| CosimError::Unpack { path: path.to_owned(), cause: e })?;
+        let md_path = dir.path.join("modelDescription.xml");
         let text = std::fs::read_to_string(&md_path).map_err(io)?;
         let origin = path.join("modelDescription.xml");
         let info = ModelInfo::from_xml(&text, &origin)?;
 
         let id = info.model_identifier.clone();
-        let bin_dir = dir.0.join("binaries").join(PLATFORM);
+        let bin_dir = dir.path.join("binaries").join(PLATFORM);
         let bin = bin_dir.join(format!("{id}.so"));
         if !bin.is_file() {
             return Err(CosimError::MissingBinary {
                 fmu: id,
-                path: bin.strip_prefix(&dir.0).unwrap_or(&bin).to_owned(),
-                found: list_binaries(&dir.0),
+                path: bin.strip_prefix(&dir.path).unwrap_or(&bin).to_owned(),
+                found: list_binaries(&dir.path),
             });
         }
         let library = load_library(&id, &bin)?;
         let api = Api::resolve(&id, &library)?;
-        let resource_uri = file_uri(&dir.0.join("resources"));
+        let resource_uri = file_uri(&dir.path.join("resources"));
         Ok(Fmu {
             shared: Arc::new(FmuShared { info, api, resource_uri, source: path.to_owned(), _library: library, dir }),
         })
@@ -129,7 +135,7 @@ impl Fmu {
 
     /// Where the archive was unpacked (removed when the FMU and its instances are dropped).
     pub fn unpacked_dir(&self) -> &Path {
-        &self.shared.dir.0
+        &self.shared.dir.path
     }
 
     /// The `file://` URI of the unpacked `resources` folder passed to `fmi2Instantiate`.
@@ -213,9 +219,11 @@ mod tests {
     #[test]
     fn temp_dir_is_removed_on_drop() {
         let d = TempDir::new("t").unwrap();
-        let p = d.0.clone();
+        let p = d.path.clone();
         std::fs::write(p.join("f"), b"x").unwrap();
+        assert!(crate::fsio::temporaries().contains(&p), "listed for the Ctrl-C handler");
         drop(d);
         assert!(!p.exists());
+        assert!(!crate::fsio::temporaries().contains(&p), "and no longer once removed");
     }
 }

@@ -1,6 +1,7 @@
 """Helpers for the FMU tests: locate the built FMUs and the native reference loop, open FMUs with
 fmpy's FMU2Slave, run the Gauss-Seidel closed loop, compute MATLAB-stepinfo step metrics."""
 
+import atexit
 import ctypes
 import json
 import os
@@ -88,7 +89,10 @@ class Fmu:
     def __init__(self, identifier: str):
         path = fmu_path(identifier)
         if identifier not in Fmu._extracted:
-            Fmu._extracted[identifier] = extract(str(path), tempfile.mkdtemp(prefix=f"{identifier}-"))
+            unpacked = tempfile.mkdtemp(prefix=f"{identifier}-")
+            # Removed when the test process ends (the library may stay loaded until then).
+            atexit.register(shutil.rmtree, unpacked, ignore_errors=True)
+            Fmu._extracted[identifier] = extract(str(path), unpacked)
         self.dir = Fmu._extracted[identifier]
         self.path = path
         self.md = read_model_description(str(path))

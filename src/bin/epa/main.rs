@@ -65,7 +65,7 @@ fn main() {
         // The DAQ host has its own handler (it nulls the valve first). Elsewhere Ctrl-C/SIGTERM
         // ends the run at once, without the half-written outputs a signal would otherwise leave.
         let _ = ctrlc::set_handler(|| {
-            epa::fsio::remove_partial_files();
+            epa::fsio::remove_temporaries();
             eprintln!("epa: interrupted; outputs not yet complete were not written");
             std::process::exit(INTERRUPTED);
         });
