@@ -41,9 +41,9 @@ pub(crate) fn temporaries() -> Vec<PathBuf> {
     live().clone()
 }
 
-/// A temporary path's registration in [`LIVE`]: made when the path is created, dropped after it
-/// is removed (or persisted). The owner removes it; the registration only tells the signal
-/// handler what to remove if the owner never gets to.
+/// A temporary path's registration in the list the signal handler reads: made when the path is
+/// created, dropped after it is removed (or persisted). The owner removes it; the registration
+/// only tells the signal handler what to remove if the owner never gets to.
 pub struct Temporary(PathBuf);
 
 impl Temporary {
@@ -340,7 +340,7 @@ mod tests {
         std::fs::create_dir_all(unpacked.join("binaries")).unwrap();
         std::fs::write(unpacked.join("binaries").join("m.so"), b"elf").unwrap();
         let reg = Temporary::register(&unpacked);
-        assert_eq!(listed(dir.path()), [unpacked.clone()]);
+        assert_eq!(listed(dir.path()), std::slice::from_ref(&unpacked));
         assert_eq!(remove_temporaries_where(|p| p.starts_with(dir.path())), 1);
         assert!(!unpacked.exists());
         drop(reg);
