@@ -131,6 +131,9 @@ fn udp_in_real_time_matches_the_simulation() {
     // The timing figures are reported, not judged: a test shares 2 cores with the rest of the
     // suite, and speed belongs in `benches/`. Their quantiles are tested in src/daq/timing.rs.
     assert_eq!(t["ticks"], 1000);
+    // The relaxed limits are on record beside the recording; the others are the defaults.
+    assert_eq!((&j["safety"]["max_stale_periods"], &j["max_late_s"]), (&10.into(), &1.0.into()));
+    assert_eq!((&j["safety"]["u_max"], &j["safety"]["slew"]), (&5.0.into(), &serde_json::Value::Null));
     // The endpoint got the probe, 1000 commands and the final null.
     assert_eq!(log.len(), 1002);
     assert!(log[1..=1000].iter().all(|c| c.status & cmd::ENABLE != 0));
@@ -183,7 +186,9 @@ fn rig_server_faults_stop_the_valve_with_exit_code_1() {
         assert_eq!(rec.u[tick], 0.0);
         let c = log.iter().find(|c| c.seq == tick as u32 + 1).unwrap();
         assert!(c.u == 0.0 && c.status & cmd::ENABLE == 0, "{fault}: {c:?}");
-        assert_eq!(timing_json(&out)["fault"]["kind"], kind);
+        let j = timing_json(&out);
+        assert_eq!(j["fault"]["kind"], kind);
+        assert_eq!(j["safety"]["max_stale_periods"].to_string(), max_stale, "the limit is on record");
     }
 }
 

@@ -98,6 +98,10 @@ pub struct RunReport {
     /// Datagrams that were not valid sample frames.
     pub malformed_frames: u64,
     pub timing: TimingReport,
+    /// The limits the run was judged by, so that a recording tells how strict its watchdog was.
+    pub safety: SafetyConfig,
+    /// Real time: the host's lateness limit in s.
+    pub max_late_s: f64,
 }
 
 /// Run the loop. `log` receives the one-line messages (fault, first malformed frame); `stop` is
@@ -295,5 +299,7 @@ pub fn run(
         lost_samples: wd.lost,
         malformed_frames: malformed,
         timing: stats.report(ts, cfg.realtime),
+        safety: cfg.safety,
+        max_late_s: cfg.max_late.as_secs_f64(),
     })
 }

@@ -9,8 +9,9 @@ use std::fmt;
 use super::backend::{status_fault, Sample};
 use super::protocol::smp;
 
-/// What the watchdog checks against. Defaults: the paper's 500 mm cylinder.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// What the watchdog checks against. Defaults: the paper's 500 mm cylinder. Written into the
+/// run's timing file (an infinite slew limit, i.e. none, as null).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct SafetyConfig {
     /// Valid position range in m (the stroke).
     pub stroke: (f64, f64),
