@@ -8,7 +8,7 @@
 //!
 //! A process killed by a signal runs no destructors, so the temporary files being written are
 //! also listed here, with any other temporary path registered as a [`Temporary`] (an FMU's
-//! unpacked directory): [`remove_temporaries`] (the `epa` binary's Ctrl-C/SIGTERM handler)
+//! unpacked directory): [`remove_temporaries_and_exit`] (the `epa` binary's Ctrl-C/SIGTERM handler)
 //! removes them, and an interrupted run leaves its outputs as they were, with no `.partial`
 //! beside them and nothing of its own in the temporary directory.
 
@@ -24,16 +24,25 @@ fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     LIVE.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
-/// Remove every temporary file still being written, and every registered temporary directory
-/// (for a signal handler, before exiting: the targets are left as they were). Returns how many
-/// were removed.
-pub fn remove_temporaries() -> usize {
-    remove_temporaries_where(|_| true)
+/// Remove every temporary file still being written and every registered temporary directory,
+/// run `farewell`, and exit the process with `code` (for a signal handler: the targets are left
+/// as they were). The list stays locked throughout, so no other thread registers or releases a
+/// path between the sweep and the end.
+pub fn remove_temporaries_and_exit(code: i32, farewell: impl FnOnce()) -> ! {
+    let list = live();
+    sweep(&list, |_| true);
+    farewell();
+    std::process::exit(code)
 }
 
+#[cfg(test)]
 fn remove_temporaries_where(pick: impl Fn(&Path) -> bool) -> usize {
+    sweep(&live(), pick)
+}
+
+fn sweep(list: &[PathBuf], pick: impl Fn(&Path) -> bool) -> usize {
     let remove = |p: &Path| if p.is_dir() { std::fs::remove_dir_all(p) } else { std::fs::remove_file(p) };
-    live().iter().filter(|p| pick(p) && remove(p).is_ok()).count()
+    list.iter().filter(|p| pick(p) && remove(p).is_ok()).count()
 }
 
 #[cfg(test)]

@@ -82,8 +82,10 @@ fn udp_in_real_time_matches_the_simulation() {
     let server = start_rig_server(dir.path(), "rt", &[]);
     let backend = format!("udp:{}", server.addr);
     // A shared CI machine can deschedule the endpoint or the host itself (160 ms seen): hold up to
-    // 100 ms without a sample and catch up to 1 s of lateness rather than fault. The comparison
-    // below is exact up to the first stale tick and within tolerance after it.
+    // 9 ticks without a sample (the 10th faults) and catch up to 1 s of lateness rather than
+    // fault. The comparison below is exact up to the first stale tick and within tolerance after
+    // it; a hold of several ticks during a step may exceed that tolerance, a louder failure
+    // than a fault would have been, but a rarer one.
     let rt = ["--period", "0.01", "--realtime", "--max-stale", "10", "--max-late", "1", "--out", net.to_str().unwrap()];
     let o = daq(&[&common[..], &["--backend", &backend], &rt[..]].concat());
     let log = server.finish();
@@ -94,8 +96,8 @@ fn udp_in_real_time_matches_the_simulation() {
     assert_eq!((a.len(), b.len()), (1000, 1000));
     let same = assert_identical_until_first_stale(&a, &b);
     println!("identical to the simulation for {same} of 1000 samples (then a stale tick)");
-    // After a stale tick (the previous position held once, on a loaded machine) the two part a
-    // little: both steps' figures within 2 periods / 0.2 mm / 1 % of the simulation.
+    // After a stale tick (the previous position held for a tick or a few, on a loaded machine)
+    // the two part a little: both steps' figures within 2 periods / 0.2 mm / 1 % of the simulation.
     for (t_step, r_final, end) in [(1.0, 0.35, 500), (5.0, 0.25, 1000)] {
         let k0 = (t_step / TS) as usize - 1;
         let ma = step_metrics(&a.time[k0..end], &a.y[k0..end], r_final, t_step).unwrap();
@@ -189,6 +191,8 @@ fn rig_server_faults_stop_the_valve_with_exit_code_1() {
         let j = timing_json(&out);
         assert_eq!(j["fault"]["kind"], kind);
         assert_eq!(j["safety"]["max_stale_periods"].to_string(), max_stale, "the limit is on record");
+        let late_limit = if pace == "--fast" { serde_json::Value::Null } else { 1.0.into() };
+        assert_eq!(j["max_late_s"], late_limit, "{pace}: a lateness limit applies in real time only");
     }
 }
 

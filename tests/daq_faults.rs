@@ -55,8 +55,8 @@ fn run_with(
     Outcome { report, rec, status, logs, commands }
 }
 
-/// Catch up to 1 s of host lateness and, for faults other than staleness, hold through up to 10
-/// periods without a sample: a loaded machine descheduling the host or the endpoint must not
+/// Catch up to 1 s of host lateness and, for faults other than staleness, hold through up to 9
+/// ticks without a sample (the 10th faults): a loaded machine descheduling the host or the endpoint must not
 /// pre-empt the fault under test with an overrun or stale one. (In lockstep a late host makes
 /// no sample stale: each command is answered, and the receive window counts from the send.)
 fn tolerate_stalls(c: &mut HostConfig) {

@@ -139,8 +139,8 @@ fn udp_in_real_time_for_10_s_matches_the_cosimulation() {
     assert_eq!(rec.len(), 1000);
     let same = assert_identical_until_first_stale(&reference, &rec);
     println!("identical to the co-simulation for {same} of 1000 samples (then a stale tick)");
-    // After a stale tick (the previous position held once, on a loaded machine) the two part a
-    // little: 2 periods on rise and settling time, 0.2 mm on the steady-state error, 1 % on overshoot.
+    // After a stale tick (the previous position held for a tick or a few, on a loaded machine)
+    // the two part a little: 2 periods on rise and settling time, 0.2 mm on the steady-state error, 1 % on overshoot.
     for (t_step, r_final, end) in [(1.0, 0.1, 500), (5.0, 0.05, 1000)] {
         let k0 = (t_step / TS) as usize - 1;
         let ma = step_metrics(&reference.time[k0..end], &reference.y[k0..end], r_final, t_step).unwrap();

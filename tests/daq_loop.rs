@@ -162,7 +162,7 @@ fn streaming_endpoint_in_real_time() {
     let mut cfg = HostConfig::new(TS, 150);
     cfg.realtime = true;
     // Host and rig clocks are not synchronised, and either can be descheduled on a loaded
-    // machine: hold up to 5 periods and catch up to 1 s rather than fault.
+    // machine: hold up to 4 ticks (the 5th faults) and catch up to 1 s rather than fault.
     cfg.safety.max_stale_periods = 5;
     cfg.max_late = std::time::Duration::from_secs(1);
     let mut backend = UdpBackend::connect(&server.addr.to_string()).unwrap();
@@ -183,23 +183,24 @@ fn streaming_endpoint_in_real_time() {
     assert_relative_eq!(*rec.y.last().unwrap(), 0.20, epsilon = 0.003);
 }
 
-/// A controller that stalls the host for 250 ms at tick 50: the next tick starts ~240 ms late,
-/// an overrun fault under the default 100 ms limit. Under a 1 s limit the host catches the
-/// missed ticks up, and with a plant in process the numbers are those of the plain closed loop.
+/// A controller that stalls the host for 600 ms at tick 50: the next tick starts ~590 ms late,
+/// an overrun fault under a 300 ms limit (not the default 100 ms, which a loaded machine's own
+/// stall could meet first). Under a 2 s limit the host catches the missed ticks up, and with a
+/// plant in process the numbers are those of the plain closed loop.
 #[test]
 fn a_stalled_host_is_an_overrun_unless_the_limit_allows_it() {
+    use std::time::Duration;
+    assert_eq!(HostConfig::new(TS, 1).max_late, Duration::from_millis(100), "the default limit");
     let n = 100;
-    let run_stalled = |max_late: Option<std::time::Duration>| {
+    let run_stalled = |max_late: Duration| {
         let mut cfg = HostConfig::new(TS, n as u64);
         cfg.realtime = true;
-        if let Some(d) = max_late {
-            cfg.max_late = d;
-        }
+        cfg.max_late = max_late;
         let mut calls = 0u32;
         let mut ctrl = FnController::new("P, stalling once", move |t, r, y| {
             calls += 1;
             if calls == 51 {
-                std::thread::sleep(std::time::Duration::from_millis(250));
+                std::thread::sleep(Duration::from_millis(600));
             }
             p_control(t, r, y)
         });
@@ -216,16 +217,16 @@ fn a_stalled_host_is_an_overrun_unless_the_limit_allows_it() {
         (report, Recording::read_csv(&out).unwrap())
     };
 
-    let (report, rec) = run_stalled(None);
+    let (report, rec) = run_stalled(Duration::from_millis(300));
     let f = report.fault.as_ref().expect("an overrun fault");
     assert_eq!((f.kind, f.tick), ("overrun", 51), "{report:?}");
     assert!(f.message.contains("after its deadline"), "{}", f.message);
     assert_eq!(rec.len(), 52);
     assert_eq!(rec.u[51], 0.0, "the valve went to null in the tick the lateness was seen");
 
-    let (report, rec) = run_stalled(Some(std::time::Duration::from_secs(1)));
+    let (report, rec) = run_stalled(Duration::from_secs(2));
     assert!(report.completed, "{report:?}");
     assert!(report.timing.missed_deadlines >= 1, "{:?}", report.timing);
-    assert!(report.timing.jitter.max_us > 200e3, "tick 51 started late: {:?}", report.timing.jitter);
+    assert!(report.timing.jitter.max_us > 500e3, "tick 51 started late: {:?}", report.timing.jitter);
     assert_same_loop(&rec, &reference(n));
 }

@@ -137,6 +137,17 @@ fn profiles_hold_each_breakpoint_until_the_next() {
 /// A NaN limit would switch its check off silently (every comparison with NaN is false): the
 /// settings are refused by name instead; 0 still switches the stuck-sensor check off.
 #[test]
+fn the_stale_limit_allows_1_s_but_never_less_than_the_default() {
+    use epa::daq::most_stale_periods;
+    assert_eq!(most_stale_periods(0.01), 100);
+    assert_eq!(most_stale_periods(0.003), 333, "333 periods are 0.999 s");
+    assert_eq!(most_stale_periods(0.001), 1000);
+    for slow in [0.4, 0.5, 1.0, 2.0] {
+        assert_eq!(most_stale_periods(slow), SafetyConfig::default().max_stale_periods, "{slow} s");
+    }
+}
+
+#[test]
 fn safety_settings_that_would_disable_a_check_are_refused() {
     assert!(SafetyConfig::default().check().is_ok());
     assert!(SafetyConfig { stuck_time: 0.0, ..SafetyConfig::default() }.check().is_ok());

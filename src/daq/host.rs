@@ -100,8 +100,8 @@ pub struct RunReport {
     pub timing: TimingReport,
     /// The limits the run was judged by, so that a recording tells how strict its watchdog was.
     pub safety: SafetyConfig,
-    /// Real time: the host's lateness limit in s.
-    pub max_late_s: f64,
+    /// Real time: the host's lateness limit in s (null as fast as possible, where none applies).
+    pub max_late_s: Option<f64>,
 }
 
 /// Run the loop. `log` receives the one-line messages (fault, first malformed frame); `stop` is
@@ -300,6 +300,6 @@ pub fn run(
         malformed_frames: malformed,
         timing: stats.report(ts, cfg.realtime),
         safety: cfg.safety,
-        max_late_s: cfg.max_late.as_secs_f64(),
+        max_late_s: cfg.realtime.then_some(cfg.max_late.as_secs_f64()),
     })
 }

@@ -29,7 +29,7 @@ pub use profile::Profile;
 pub use recorder::{timing_path, Recorder};
 pub use server::{Injection, RigServer, ServerConfig, ServerMode, ServerReport};
 pub use udp::UdpBackend;
-pub use watchdog::{Fault, SafetyConfig};
+pub use watchdog::{most_stale_periods, Fault, SafetyConfig};
 
 #[derive(Debug, thiserror::Error)]
 pub enum DaqError {

@@ -46,6 +46,13 @@ impl Default for SafetyConfig {
     }
 }
 
+/// The largest stale-sample limit allowed at period `ts`: the fault at most 1 s after the last
+/// fresh sample (every held tick runs the controller on an old position; a second of that is
+/// no control), but never below the default 2, so that a slow period keeps the default.
+pub fn most_stale_periods(ts: f64) -> u32 {
+    (1.0 / ts + 1e-9).floor().clamp(2.0, f64::from(u32::MAX)) as u32
+}
+
 impl SafetyConfig {
     /// Every limit a number the checks can compare with: a NaN would switch its check off
     /// silently (every comparison with it is false), so it is refused by name instead.

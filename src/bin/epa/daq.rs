@@ -30,8 +30,8 @@ instead) or udp:HOST:PORT (a DAQ endpoint speaking the EPA DAQ protocol, see
 `epa rig-server --help` and src/daq/protocol.rs).
 
 Safety: the valve goes to null (u = 0 V) in the same tick, with one line on stderr, when no fresh
-sample came for --max-stale periods (default 2, at most 1 s; a sample is fresh when it arrives by
-half a period after the tick), a sample is NaN/Inf or outside --stroke (+5 mm), the position
+sample came for --max-stale periods (default 2, up to 1 s of them; a sample is fresh when it
+arrives by half a period after the tick; --fast waits up to 0.5 s of wall time for each), a sample is NaN/Inf or outside --stroke (+5 mm), the position
 stays identical for --stuck-time while |u| >= --stuck-u, sample sequence numbers repeat or go
 back, the rig reports a fault, the controller fails, the host falls more than --max-late
 (default 0.1 s) behind its schedule, or on Ctrl-C/SIGTERM.
@@ -135,7 +135,8 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 2)]
     pub max_stale: u32,
 
-    /// A fault when a tick starts this many seconds after its deadline (the host cannot keep time).
+    /// Real time: a fault when a tick starts this many seconds after its deadline (the host
+    /// cannot keep time).
     #[arg(long, value_name = "S", default_value_t = 0.1)]
     pub max_late: f64,
 
@@ -317,6 +318,9 @@ pub fn run(args: Args) -> CliResult {
             )));
         }
     }
+    if !(args.max_late.is_finite() && args.max_late > 0.0 && args.max_late <= 60.0) {
+        return Err(CliError::input(anyhow!("--max-late must be between 0 and 60 s (got {})", args.max_late)));
+    }
     let slew = args.slew.unwrap_or(f64::INFINITY);
     if slew.is_nan() || slew <= 0.0 {
         return Err(CliError::input(anyhow!("--slew must be positive (got {slew})")));
@@ -346,17 +350,12 @@ pub fn run(args: Args) -> CliResult {
         return Err(CliError::input(anyhow!("--backend `{}`: expected sim or udp:HOST:PORT", args.backend)));
     };
 
-    // Each held tick runs the controller on an old position; a second of that is no control.
-    let most_stale = (1.0 / ts + 1e-9).floor().clamp(1.0, f64::from(u32::MAX)) as u32;
+    let most_stale = daq::most_stale_periods(ts);
     if args.max_stale == 0 || args.max_stale > most_stale {
         return Err(CliError::input(anyhow!(
-            "--max-stale {}: expected 1 to {most_stale} periods of {ts} s (at most 1 s on a held position)",
+            "--max-stale {}: expected 1 to {most_stale} periods of {ts} s (the fault at most 1 s after the last fresh sample)",
             args.max_stale
         )));
-    }
-
-    if !(args.max_late.is_finite() && args.max_late > 0.0 && args.max_late <= 60.0) {
-        return Err(CliError::input(anyhow!("--max-late must be between 0 and 60 s (got {})", args.max_late)));
     }
 
     let mut cfg = HostConfig::new(ts, ticks);

@@ -65,9 +65,9 @@ fn main() {
         // The DAQ host has its own handler (it nulls the valve first). Elsewhere Ctrl-C/SIGTERM
         // ends the run at once, without the half-written outputs a signal would otherwise leave.
         let _ = ctrlc::set_handler(|| {
-            epa::fsio::remove_temporaries();
-            eprintln!("epa: interrupted; outputs not yet complete were not written");
-            std::process::exit(INTERRUPTED);
+            epa::fsio::remove_temporaries_and_exit(INTERRUPTED, || {
+                eprintln!("epa: interrupted; outputs not yet complete were not written")
+            })
         });
     }
     let result = match cli.verb {
