@@ -31,10 +31,11 @@ instead) or udp:HOST:PORT (a DAQ endpoint speaking the EPA DAQ protocol, see
 
 Safety: the valve goes to null (u = 0 V) in the same tick, with one line on stderr, when no fresh
 sample came for --max-stale periods (default 2, up to 1 s of them; a sample is fresh when it
-arrives by half a period after the tick; --fast waits up to 0.5 s of wall time for each), a sample is NaN/Inf or outside --stroke (+5 mm), the position
-stays identical for --stuck-time while |u| >= --stuck-u, sample sequence numbers repeat or go
-back, the rig reports a fault, the controller fails, the host falls more than --max-late
-(default 0.1 s) behind its schedule, or on Ctrl-C/SIGTERM.
+arrives by half a period after the tick; --fast waits up to 0.5 s of wall time for each), a
+sample is NaN/Inf or outside --stroke (+5 mm), the position stays identical for --stuck-time
+while |u| >= --stuck-u, sample sequence numbers repeat or go back, the rig reports a fault, the
+controller fails, the host falls more than --max-late (default 0.1 s) behind its schedule, or
+on Ctrl-C/SIGTERM.
 A late tick is caught up (counted as a missed deadline). Then --on-fault stop ends the
 run; wait keeps sending null and recording to the end (it never re-arms). Every exit sends a
 final null command.
