@@ -42,25 +42,29 @@ fn assert_same_loop(rec: &Recording, reference: &[(f64, f64, f64)]) {
     assert!(status.iter().all(|s| s == "ok"), "all samples fresh and valid");
 }
 
-#[test]
-fn sim_backend_as_fast_as_possible_reproduces_the_closed_loop_exactly() {
+/// The host loop against the Hammerstein plant in process, recorded: its report and recording.
+fn run_on_sim(cfg: &HostConfig, ctrl: &mut dyn daq::LoopController) -> (daq::RunReport, Recording) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("rec.csv");
+    let mut backend = SimBackend::new(Box::new(plant(0.1)), "Hammerstein");
+    let mut rec = Recorder::create(&out, TS).unwrap();
+    let report = daq::run(cfg, ctrl, &mut backend, &profile(), Some(&mut rec), &AtomicBool::new(false), &mut |m| {
+        eprintln!("{m}")
+    })
+    .unwrap();
+    drop(rec);
+    (report, Recording::read_csv(&out).unwrap())
+}
+
+#[test]
+fn sim_backend_as_fast_as_possible_reproduces_the_closed_loop_exactly() {
     let n = 300;
     let mut cfg = HostConfig::new(TS, n as u64);
     cfg.realtime = false;
-    let mut backend = SimBackend::new(Box::new(plant(0.1)), "Hammerstein");
     let mut ctrl = FnController::new("P + inverse dead-zone", p_control);
-    let mut rec = Recorder::create(&out, TS).unwrap();
-    let report =
-        daq::run(&cfg, &mut ctrl, &mut backend, &profile(), Some(&mut rec), &AtomicBool::new(false), &mut |m| {
-            eprintln!("{m}")
-        })
-        .unwrap();
-    drop(rec);
+    let (report, rec) = run_on_sim(&cfg, &mut ctrl);
     assert!(report.completed, "{report:?}");
     assert_eq!(report.ticks_run, n as u64);
-    let rec = Recording::read_csv(&out).unwrap();
     let reference = reference(n);
     assert_same_loop(&rec, &reference);
     // The loop did something: it reached the first target.
@@ -204,17 +208,7 @@ fn a_stalled_host_is_an_overrun_unless_the_limit_allows_it() {
             }
             p_control(t, r, y)
         });
-        let dir = tempfile::tempdir().unwrap();
-        let out = dir.path().join("stall.csv");
-        let mut backend = SimBackend::new(Box::new(plant(0.1)), "Hammerstein");
-        let mut rec = Recorder::create(&out, TS).unwrap();
-        let report =
-            daq::run(&cfg, &mut ctrl, &mut backend, &profile(), Some(&mut rec), &AtomicBool::new(false), &mut |m| {
-                eprintln!("{m}")
-            })
-            .unwrap();
-        drop(rec);
-        (report, Recording::read_csv(&out).unwrap())
+        run_on_sim(&cfg, &mut ctrl)
     };
 
     let (report, rec) = run_stalled(Duration::from_millis(300));
