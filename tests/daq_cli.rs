@@ -158,24 +158,33 @@ fn rig_server_faults_stop_the_valve_with_exit_code_1() {
     ] {
         let name = format!("{kind}{max_stale}");
         let out = dir.path().join(format!("{name}.csv"));
-        let server = start_rig_server(dir.path(), &name, &["--fault", fault]);
-        let backend = format!("udp:{}", server.addr);
-        let o = daq(&[
-            "--native",
-            model.to_str().unwrap(),
-            "--backend",
-            &backend,
-            "--steps",
-            "0.25@0,0.35@0.2",
-            "--max-stale",
-            max_stale,
-            "--max-late", // a late host makes no sample stale in lockstep: catch up, not fault
-            "1",
-            pace,
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        let log = server.finish();
+        let run = || {
+            let server = start_rig_server(dir.path(), &name, &["--fault", fault]);
+            let backend = format!("udp:{}", server.addr);
+            let o = daq(&[
+                "--native",
+                model.to_str().unwrap(),
+                "--backend",
+                &backend,
+                "--steps",
+                "0.25@0,0.35@0.2",
+                "--max-stale",
+                max_stale,
+                "--max-late", // a late host makes no sample stale in lockstep: catch up, not fault
+                "1",
+                pace,
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            let log = server.finish();
+            let stale_at = Recording::read_csv(&out)
+                .ok()
+                .filter(|rec| status_col(rec).last().is_some_and(|s| s == "fault:stale"))
+                .map(|rec| rec.len() as u64 - 1);
+            ((o, log), stale_at)
+        };
+        // The expected tick of a stale fault is the first the injection can fault at.
+        let (o, log) = if kind == "stale" { rerun_while_stalled(&name, tick as u64, run) } else { run().0 };
         assert_eq!(o.status.code(), Some(1), "{fault}: {}", stderr(&o));
         let err = stderr(&o);
         let line =

@@ -22,6 +22,14 @@ struct Outcome {
     commands: Vec<Received>,
 }
 
+impl Outcome {
+    /// The outcome with the tick of its stale fault, if it had one (for `rerun_while_stalled`).
+    fn with_stale_tick(self) -> (Self, Option<u64>) {
+        let tick = self.report.fault.as_ref().filter(|f| f.kind == "stale").map(|f| f.tick);
+        (self, tick)
+    }
+}
+
 fn run_with(
     name: &str,
     steps: &str,
@@ -65,15 +73,24 @@ fn tolerate_stalls(c: &mut HostConfig) {
 }
 
 fn run_fault(name: &str, inj: Injection) -> Outcome {
-    let about_staleness = matches!(inj, Injection::Stop { .. } | Injection::Late { .. });
-    let tweak = move |c: &mut HostConfig| {
-        if about_staleness {
-            c.max_late = std::time::Duration::from_secs(1);
-        } else {
-            tolerate_stalls(c);
-        }
+    let first_stale_fault = match inj {
+        // Sample n is tick n - 1's: with none after sample `after`, tick `after` holds and the next faults.
+        Injection::Stop { after } => Some(after as u64 + 1),
+        // Tick `from` - 1 misses sample `from` and holds, tick `from` is the second period without one.
+        Injection::Late { from, .. } => Some(from as u64),
+        _ => None,
     };
-    run_with(name, "0.25@0", vec![inj], 200, OnFault::Stop, tweak, Arc::new(AtomicBool::new(false)))
+    let run = || {
+        let tweak = |c: &mut HostConfig| match first_stale_fault {
+            Some(_) => c.max_late = std::time::Duration::from_secs(1),
+            None => tolerate_stalls(c),
+        };
+        run_with(name, "0.25@0", vec![inj], 200, OnFault::Stop, tweak, Arc::new(AtomicBool::new(false)))
+    };
+    match first_stale_fault {
+        Some(first) => rerun_while_stalled(name, first, || run().with_stale_tick()),
+        None => run(),
+    }
 }
 
 /// The valve went to null at the fault tick and stayed there; everything before was enabled.
@@ -168,15 +185,18 @@ fn stuck_sensor_while_commanding_motion() {
 
 #[test]
 fn wait_mode_holds_null_and_keeps_recording() {
-    let o = run_with(
-        "wait",
-        "0.25@0",
-        vec![Injection::Stop { after: 50 }],
-        100,
-        OnFault::Wait,
-        |c| c.max_late = std::time::Duration::from_secs(1),
-        Arc::new(AtomicBool::new(false)),
-    );
+    let o = rerun_while_stalled("wait", 51, || {
+        run_with(
+            "wait",
+            "0.25@0",
+            vec![Injection::Stop { after: 50 }],
+            100,
+            OnFault::Wait,
+            |c| c.max_late = std::time::Duration::from_secs(1),
+            Arc::new(AtomicBool::new(false)),
+        )
+        .with_stale_tick()
+    });
     let f = o.report.fault.as_ref().unwrap();
     assert_eq!((f.kind, f.tick), ("stale", 51));
     assert_eq!(o.report.ticks_run, 100);

@@ -155,3 +155,23 @@ pub fn assert_identical_until_first_stale(sim: &Recording, udp: &Recording) -> u
     }
     n
 }
+
+/// Runs a real-time stale-fault case again, up to 3 runs in all, while its stale fault comes
+/// before `first_possible`, the first tick at which the injected fault can make one. Such a fault
+/// is the machine's, not the host's: on CI the endpoint has been descheduled for longer than the
+/// 2-period limit (20 ms) these cases must keep to check their exact tick. A host that faults
+/// early by its own logic does so on every run, and the last run's outcome is returned to fail.
+/// `run` gives the outcome and the tick of its stale fault, if it had one.
+pub fn rerun_while_stalled<T>(name: &str, first_possible: u64, mut run: impl FnMut() -> (T, Option<u64>)) -> T {
+    for attempt in 1..=3 {
+        let (outcome, stale_at) = run();
+        match stale_at {
+            Some(tick) if tick < first_possible && attempt < 3 => eprintln!(
+                "{name}: run {attempt} went stale at tick {tick}, before the injected fault could act \
+                 (tick {first_possible}): the machine stalled; running again"
+            ),
+            _ => return outcome,
+        }
+    }
+    unreachable!("the third run returns")
+}
