@@ -142,6 +142,33 @@ fn non_finite_input_is_refused_by_the_fmu() {
 }
 
 #[test]
+fn a_fixed_parameter_set_while_stepping_is_refused_by_the_fmu() {
+    // FMI 2.0's Co-Simulation state machine: after fmi2ExitInitializationMode only inputs and tunable
+    // parameters may be set. The C controller's r, y are inputs; Kp (real 3), mode and enabled fixed.
+    let d = tmp();
+    let f = c_fmu::build_fmu(d.path(), c_fmu::CONTROLLER).unwrap();
+    let fmu = Fmu::load(&f).unwrap();
+    let mut c = fmu.instantiate("c").unwrap();
+    c.set_real(&[3], &[0.7]).expect("a fixed parameter is settable before initialization");
+    c.initialize(0.0, None).unwrap();
+    c.set_real(&[0, 1], &[0.1, 0.05]).expect("inputs are settable while stepping");
+    let refusals = [
+        ("fmi2SetReal", expect_err(c.set_real(&[3], &[1.0])), 3),
+        ("fmi2SetInteger", expect_err(c.set_integer(&[0], &[2])), 0),
+        ("fmi2SetBoolean", expect_err(c.set_boolean(&[0], &[false])), 0),
+    ];
+    for (call, e, vr) in refusals {
+        let msg = e.to_string();
+        assert!(msg.contains(call) && msg.contains(&format!("vr {vr} is not an input")), "{msg}");
+    }
+    // The refused values did not land: Kp is still 0.7, so u = 0.7 (r - y).
+    c.do_step(0.0, 0.01).unwrap();
+    let mut u = [0.0];
+    c.get_real(&[2], &mut u).unwrap();
+    approx::assert_relative_eq!(u[0], 0.7 * 0.05, epsilon = 1e-12);
+}
+
+#[test]
 fn unknown_names_in_connections() {
     let d = tmp();
     let mut cfg = loop_config();

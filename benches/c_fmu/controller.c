@@ -4,6 +4,7 @@
  * to +-u_max); Boolean vr 0: enabled (u = 0 when false). */
 #define MODEL_GUID "{c0a1e5b0-0002-4c1a-9e00-000000000002}"
 #define N_REAL 6
+#define N_REAL_INPUTS 2 /* reals 0.. are the inputs */
 #define N_INT 1
 #define N_BOOL 1
 #include "cs_glue.h"

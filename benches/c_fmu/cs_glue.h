@@ -1,12 +1,14 @@
 /* Minimal FMI 2.0 Co-Simulation glue shared by the C test FMUs (CPlant, CController, CValve).
  *
- * A model file defines MODEL_GUID, N_REAL, N_INT, N_BOOL, includes this header, then
- * implements the four model hooks declared below. Variables live in one array per type,
- * indexed by value reference. This is a test and benchmark peer for the Rust importer:
- * it checks GUID, state machine, value references, NaN inputs and the step size, and reports
- * misuse as fmi2Error with a printf-style logger message (format + varargs), the way most
- * exporters do. It keeps the callbacks *pointer* (allowed by FMI 2.0), so an importer that
- * passes a short-lived struct would be caught. Written from the standard headers only. */
+ * A model file defines MODEL_GUID, N_REAL, N_REAL_INPUTS, N_INT, N_BOOL, includes this header,
+ * then implements the model hooks declared below. Variables live in one array per type,
+ * indexed by value reference. The first N_REAL_INPUTS reals are the inputs, the only variables
+ * settable after initialization (the models have no Integer or Boolean inputs). This is a test
+ * and benchmark peer for the Rust importer: it checks GUID, state machine, value references,
+ * NaN inputs and the step size, and reports misuse as fmi2Error with a printf-style logger
+ * message (format + varargs), the way most exporters do. It keeps the callbacks *pointer*
+ * (allowed by FMI 2.0), so an importer that passes a short-lived struct would be caught.
+ * Written from the standard headers only. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -51,6 +53,7 @@ static int bad_state(Instance *c, const char *fn, int allowed_mask) {
 #define M_INIT (1 << ST_INIT)
 #define M_STEP (1 << ST_STEP)
 #define M_TERM (1 << ST_TERMINATED)
+#define FIXED_AFTER_INIT "%s: vr %u is not an input; only inputs can be set after fmi2ExitInitializationMode"
 #define M_ANY (M_INST | M_INIT | M_STEP | M_TERM | (1 << ST_ERROR))
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -157,6 +160,10 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     if (bad_state(i, "fmi2SetReal", M_INST | M_INIT | M_STEP)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         CHECK_VR(i, "fmi2SetReal", vr[k], N_REAL);
+        if (i->state == ST_STEP && vr[k] >= N_REAL_INPUTS) {
+            LOG_ERROR(i, FIXED_AFTER_INIT, "fmi2SetReal", (unsigned)vr[k]);
+            return fmi2Error;
+        }
         if (!isfinite(value[k])) {
             LOG_ERROR(i, "fmi2SetReal: value of vr %u is not finite (%g)", (unsigned)vr[k], value[k]);
             return fmi2Error;
@@ -182,6 +189,10 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     if (bad_state(i, "fmi2SetInteger", M_INST | M_INIT | M_STEP)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         CHECK_VR(i, "fmi2SetInteger", vr[k], N_INT);
+        if (i->state == ST_STEP) {
+            LOG_ERROR(i, FIXED_AFTER_INIT, "fmi2SetInteger", (unsigned)vr[k]);
+            return fmi2Error;
+        }
         i->d.integer[vr[k]] = value[k];
     }
     i->outputs_dirty = 1;
@@ -203,6 +214,10 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     if (bad_state(i, "fmi2SetBoolean", M_INST | M_INIT | M_STEP)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         CHECK_VR(i, "fmi2SetBoolean", vr[k], N_BOOL);
+        if (i->state == ST_STEP) {
+            LOG_ERROR(i, FIXED_AFTER_INIT, "fmi2SetBoolean", (unsigned)vr[k]);
+            return fmi2Error;
+        }
         i->d.boolean[vr[k]] = value[k] ? fmi2True : fmi2False;
     }
     i->outputs_dirty = 1;

@@ -3,6 +3,7 @@
  * Integer vr 0: n_steps (output, samples taken). */
 #define MODEL_GUID "{c0a1e5b0-0001-4c1a-9e00-000000000001}"
 #define N_REAL 5
+#define N_REAL_INPUTS 1 /* reals 0.. are the inputs */
 #define N_INT 1
 #define N_BOOL 0
 #define STEP_COUNTER_VR 0

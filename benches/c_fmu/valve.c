@@ -5,6 +5,7 @@
  * on at the next internal step. */
 #define MODEL_GUID "{c0a1e5b0-0003-4c1a-9e00-000000000003}"
 #define N_REAL 4
+#define N_REAL_INPUTS 1 /* reals 0.. are the inputs */
 #define N_INT 0
 #define N_BOOL 0
 #include "cs_glue.h"
