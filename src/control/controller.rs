@@ -191,8 +191,9 @@ impl Controller {
     }
 }
 
-/// A sample evaluated by [`Controller::evaluate`], not yet committed.
-#[derive(Clone, Copy, Debug)]
+/// A sample evaluated by [`Controller::evaluate`], not yet committed (serialisable: an FMU state
+/// captured between a read of `u` and the step holds one).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct Pending(Sample);
 
 impl Pending {
@@ -212,7 +213,7 @@ impl Pending {
 }
 
 /// One evaluated sample, before it is committed to the history.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 enum Sample {
     /// A non-finite input: u = 0, held in the history (if started).
     Hold,

@@ -8,7 +8,7 @@
 //! min/max, communication point and step size, FMU state).
 
 pub mod ffi;
-mod fmu_state;
+pub(crate) mod fmu_state;
 pub mod instance;
 pub mod logger;
 pub mod model;

@@ -42,9 +42,8 @@ pub struct EpaController {
     /// all outputs before it sets the new inputs: committing a sample evaluated afresh from them
     /// would put a command in the history that the plant never got, by g₀·Δy, which is ~100 V on
     /// the default design, and the loop would run away. Committing the read one gives a
-    /// controller with one sample of sensor delay.) Evaluated on this very `ctrl` (cloned with
-    /// it into FMU states; dropped on serialisation and after every step).
-    #[serde(skip)]
+    /// controller with one sample of sensor delay.) Evaluated on this very `ctrl`, and part of
+    /// the FMU state with it (in memory and serialised); dropped after every step.
     pending: Option<Pending>,
 }
 
@@ -334,6 +333,36 @@ mod tests {
             // Same committed state: the next command agrees bit for bit.
             assert_eq!(fmu.ctrl.clone().step(0.1, y).to_bits(), native.clone().step(0.1, y).to_bits(), "k = {k}");
         }
+    }
+
+    /// A state captured between a read of `u` and the step, after the inputs changed (the Jacobi
+    /// pattern), holds the read sample: restored from bytes it commits what it commits restored
+    /// from memory (FMI 2.0: a serialised state is the state).
+    #[test]
+    fn a_serialised_state_keeps_the_sample_that_was_read() {
+        let info = EpaController::info();
+        let mut values = Values::from_table(&info.variables);
+        let mut fmu = EpaController::initialize(&mut values).unwrap();
+        for k in 0..40 {
+            values.set_real(VR_R, 0.1);
+            values.set_real(VR_Y, 0.002 * k as f64);
+            fmu.outputs(&mut values).unwrap();
+            fmu.step(&mut values).unwrap();
+        }
+        values.set_real(VR_Y, 0.05);
+        fmu.outputs(&mut values).unwrap();
+        values.set_real(VR_Y, 0.09);
+        let bytes = crate::fmi::fmu_state::serialize("guid", &fmu).unwrap();
+        let from_bytes: EpaController = crate::fmi::fmu_state::deserialize("guid", &bytes).unwrap();
+        let next = |mut c: EpaController, values: &mut Values| {
+            c.step(values).unwrap();
+            c.ctrl.step(0.1, 0.09).to_bits()
+        };
+        let mut native = fmu.ctrl.clone();
+        native.step(0.1, 0.05);
+        let expected = native.step(0.1, 0.09).to_bits();
+        assert_eq!(next(fmu.clone(), &mut values), expected, "from memory: the read sample (y = 0.05) is committed");
+        assert_eq!(next(from_bytes, &mut values), expected, "from bytes: the same");
     }
 
     /// Finite inputs whose command overflows: the native controller holds the valve (u = 0); the
