@@ -273,3 +273,27 @@ fn tuned_poles_rise_as_the_continuous_two_pole_response_without_overshoot_on_a_l
         assert!(o.sse_mm < 1e-6);
     }
 }
+
+/// A plant whose position falls with the command (B(1) < 0: a sensor mounted the other way) is the
+/// mirror image of the plant that rises, y → −y: every mode, designed for it, must run the mirrored
+/// loop with the same valve commands. For FFIDZ this needs DE to follow the gain's sign: eq. 11 read
+/// literally (DE = e > 0) would push by lc·b the wrong way inside the band.
+#[test]
+fn a_plant_wired_the_other_way_round_runs_the_mirrored_loop() {
+    let rising = hammerstein(1.0, 0.002, 0.6);
+    let falling = Hammerstein::new(rising.deadzone, Arx::new(rising.arx.a.clone(), vec![-0.002], 1).unwrap()).unwrap();
+    let run = |model: &Hammerstein, mode: Mode, sign: f64| {
+        let mut ctrl = Controller::new(model, &spec(mode), TS).unwrap();
+        let mut plant = HammersteinSim::new(model.clone(), TS, sign * Y0);
+        let r: Vec<f64> = step_reference(TS, Y0, 0.1, T_STEP, DURATION).iter().map(|r| sign * r).collect();
+        closed_loop(&mut plant, &mut ctrl, &r)
+    };
+    for mode in [Mode::Pp, Mode::Ngidz, Mode::Ffidz] {
+        let up = run(&rising, mode, 1.0);
+        let down = run(&falling, mode, -1.0);
+        for k in 0..up.len() {
+            assert!((up.u[k] - down.u[k]).abs() < 1e-9, "{mode:?} k = {k}: u {} vs {}", up.u[k], down.u[k]);
+            assert!((up.y[k] + down.y[k]).abs() < 1e-12, "{mode:?} k = {k}: y {} vs −{}", up.y[k], down.y[k]);
+        }
+    }
+}

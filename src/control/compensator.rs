@@ -35,7 +35,8 @@ pub fn in_steady_state_band(e: f64, comp: &CompensatorParams) -> bool {
     e.abs() <= comp.e_se
 }
 
-/// The active branch for the linear command `u_pp` and the error `e = r − y`.
+/// The active branch for the linear command `u_pp` and the error `e = r − y` (for a plant whose
+/// gain B(1) is negative, the controller passes `−e`: see the module docs of [`crate::control`]).
 ///
 /// - PP: identity.
 /// - NGIDZ: `DZ⁻¹(u_pp)`: `u_pp/m_r + b_r` for u_pp > 0, `u_pp/m_l + b_l` for u_pp < 0, 0 at 0.

@@ -123,7 +123,12 @@ impl Controller {
         if !u_pp.is_finite() {
             return Sample::Overflow { y };
         }
-        let branch = compensator::branch(self.spec.mode, &self.model.deadzone, &self.spec.comp, u_pp, r - y);
+        // FFIDZ's DE asks whether the valve must open to the right (u > 0) to close the error:
+        // e > 0 for a plant whose positive command raises y, e < 0 for one wired the other way
+        // (B(1) < 0, so H = T(1)/B(1) < 0: T(1) > 0 for poles inside the unit circle).
+        let e = r - y;
+        let e_push = if d.h < 0.0 { -e } else { e };
+        let branch = compensator::branch(self.spec.mode, &self.model.deadzone, &self.spec.comp, u_pp, e_push);
         let raw = branch.apply(u_pp);
         let u = raw.clamp(-self.spec.u_max, self.spec.u_max);
         // Anti-windup: remember the linear command that yields the applied u on this branch.

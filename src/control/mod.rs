@@ -8,7 +8,9 @@
 //! - PP: `u = u_pp`;
 //! - NGIDZ: `u = DZ⁻¹(u_pp)` (model inverse: `u_pp/m_r + b_r` above 0, `u_pp/m_l + b_l` below);
 //! - FFIDZ (eq. 11): `u = u_pp + lc·(u_pp/m_r + b_r)` if SE ∧ DE, `u_pp + lc·(u_pp/m_l + b_l)` if
-//!   SE ∧ ¬DE, else `u_pp`; DE = `e > 0`, `e = r − y`.
+//!   SE ∧ ¬DE, else `u_pp`; DE = `e > 0`, `e = r − y`. (The paper's plant rises with the
+//!   command. For one that falls, B(1) < 0, as with a reversed sensor, DE is `e < 0`: DE says the
+//!   valve must open to the right, and eq. 11 taken literally would push away from the target.)
 //!
 //! **What the F recursion remembers: the linear command u_pp**, the paper's controller output, since
 //! the compensation exists to make the plant see ≈ u_pp. When the command is clipped it remembers

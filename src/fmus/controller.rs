@@ -263,8 +263,9 @@ names and value references as in <code>EpaPlant</code>.</p>
 <p><code>mode</code>: PP sends <code>u_pp</code>; NGIDZ sends the inverse dead-zone of <code>u_pp</code>; FFIDZ
 (default) adds <code>u_ff = lc·(u_pp/m_r + b_r)</code> when <code>|r − y| ≤ e_se</code> and <code>r − y &gt; 0</code>,
 <code>lc·(u_pp/m_l + b_l)</code> when <code>|r − y| ≤ e_se</code> and <code>r − y ≤ 0</code>, else nothing (DESIGN.md's
-DE = e &gt; 0: at r = y exactly it sends about lc·b_l, inside the dead zone, so the valve stays shut). The command
-is limited to <code>±u_max</code>.</p>
+DE = e &gt; 0: at r = y exactly it sends about lc·b_l, inside the dead zone, so the valve stays shut). For a
+plant model whose gain B(1) is negative (y falls as the command rises) the two conditions on <code>r − y</code>
+swap, so the feedforward still pushes towards the target. The command is limited to <code>±u_max</code>.</p>
 <p>At a communication point t<sub>k</sub>, reading <code>u</code> computes u(t<sub>k</sub>) from the inputs set at
 t<sub>k</sub> (reading again after changing an input recomputes it); <code>fmi2DoStep</code> commits the sample of
 the last read, also when an input changed after it (a Jacobi master reads before it sets): the controller's history
