@@ -167,6 +167,27 @@ fn identify_writes_a_model_that_simulate_reproduces() {
     assert!(ModelFile::from_json(&String::from_utf8_lossy(&o.stdout)).is_ok(), "--json prints the model");
 }
 
+/// `--integrator` reaches the identification: the written model has A(1) = 0 (a free fit of this
+/// truth, A(1) = 5e-4, does not), and the text says there is no operating point.
+#[test]
+fn identify_integrator_writes_a_model_with_a_root_at_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, _) = good_csv(dir.path());
+    let a_at_1 = |extra: &[&str]| {
+        let model = dir.path().join("m.json");
+        let mut args = vec!["identify", "--recording", csv.to_str().unwrap(), "--out", model.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = epa(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        (1.0 + ModelFile::load(&model).unwrap().arx.a.iter().sum::<f64>(), text)
+    };
+    let (free, text) = a_at_1(&["--na", "2", "--nb", "2"]);
+    assert!(free.abs() > 1e-4 && text.contains("about the operating point y0"), "A(1) = {free:e}\n{text}");
+    let (fixed, text) = a_at_1(&["--na", "2", "--nb", "2", "--integrator"]);
+    assert!(fixed.abs() < 1e-12 && text.contains("an integrator (--integrator)"), "A(1) = {fixed:e}\n{text}");
+}
+
 fn read_time_y(p: &Path) -> (Vec<f64>, Vec<f64>) {
     let mut rdr = csv::Reader::from_path(p).unwrap();
     assert_eq!(rdr.headers().unwrap().iter().collect::<Vec<_>>(), vec!["time", "y"]);

@@ -83,6 +83,37 @@ fn noise_free_data_give_the_truth_to_pso_precision() {
     }
 }
 
+/// `integrator: true` holds A(1) at 0. An integrating truth (poles 1 and 0.85) is recovered with
+/// A(1) = 0 to rounding, and at least as well as by the free fit; on the near-integrator truth
+/// (A(1) = 5e-4) the constraint is a real one: it costs one-step fit.
+#[test]
+fn an_integrator_is_identified_with_a_root_exactly_at_one() {
+    let mut t = truth();
+    t.arx.a = vec![-1.85, 0.85];
+    let tol = Tol { breakpoint: 0.03, slope: 0.01, a: 2e-3, b_rel: 0.08, gain_rel: 0.02 };
+    for seed in 1..=3 {
+        let mut plant = EquationNoisePlant::new(t.clone(), Y0, 2e-5, seed ^ 0x5eed);
+        let rec = epa::ident::record_closed_loop(&mut plant, &excitation(60.0, seed), &Default::default());
+        let fixed = identify(&rec, &IdentConfig { integrator: true, ..truth_orders() }).unwrap();
+        let free = identify(&rec, &truth_orders()).unwrap();
+        let a_at_1 = 1.0 + fixed.model.arx.a.iter().sum::<f64>();
+        assert!(a_at_1.abs() < 1e-12, "seed {seed}: A(1) = {a_at_1:e}");
+        assert!(fixed.rls_ls_rel_diff <= 1e-6, "seed {seed}: RLS agrees with least squares on the free parameters");
+        check(&fixed.model, &t, &tol, &format!("integrator, seed {seed}"));
+        let err = |m: &Hammerstein| m.arx.a.iter().zip(&t.arx.a).map(|(x, r)| (x - r).abs()).fold(0.0, f64::max);
+        assert!(err(&fixed.model) <= err(&free.model) + 1e-4, "seed {seed}: the constraint holds the truth");
+    }
+    let rec = equation_noise_recording(60.0, 2e-5, 1);
+    let fixed = identify(&rec, &IdentConfig { integrator: true, ..truth_orders() }).unwrap();
+    let free = identify(&rec, &truth_orders()).unwrap();
+    assert!(
+        fixed.fit.one_step_fit_pct < free.fit.one_step_fit_pct,
+        "a truth with A(1) = 5e-4 fits worse as an integrator: {} vs {} %",
+        fixed.fit.one_step_fit_pct,
+        free.fit.one_step_fit_pct
+    );
+}
+
 #[test]
 fn recovers_the_truth_from_measurement_noise_across_seeds() {
     // White noise on y is not the ARX noise structure: least squares is slightly biased on A.

@@ -39,3 +39,54 @@ fn identifies_the_virtual_rig() {
         assert!((v_ret + 0.60).abs() < 0.2 * 0.60, "seed {seed}: retracting {v_ret} m/s");
     }
 }
+
+/// The rig is an integrator, so a model with A(1) ≠ 0 misplaces where its loop settles. A free fit
+/// gives A(1) ≈ −2e-5; H = T(1)/B(1) then differs from G(1) (= (T(1) − A(1)F(1))/B(1)), and on the
+/// rig the linear loop rests where H·r = G(1)·y: off target by (H/G(1) − 1)·r, about −3 mm per metre
+/// of absolute position. Measured under NGIDZ at two holds, each approached from below (the dead
+/// band's share of the error is then the same at both): their difference must be the analytic
+/// (H/G(1) − 1)·Δr for the free fit, and nothing for the identified integrator (`--integrator`).
+#[test]
+fn an_identified_integrator_settles_on_target_at_any_position() {
+    use epa::control::{closed_loop, Controller, ControllerSpec, Mode};
+    let cfg = RigConfig::default();
+    let mut rig = Rig::new(&cfg, &Effects::none(), 1).unwrap();
+    let hold = PositionHold { u_max: cfg.u_max, y_ref: 0.5 * cfg.stroke_m, ..PositionHold::default() };
+    rig.set_position(hold.y_ref).unwrap();
+    let n = (60.0 / cfg.ts).round() as usize;
+    let rec = record_closed_loop(&mut rig, &Excitation::rich(1).samples(n, cfg.ts).unwrap(), &hold);
+    // Holds of 4 s: 0.06 → 0.12 m (from below), down to 0.06, then → 0.42 m (from below).
+    let levels = [0.06, 0.12, 0.06, 0.42];
+    let per = (4.0 / cfg.ts) as usize;
+    let r: Vec<f64> = levels.iter().flat_map(|&l| std::iter::repeat_n(l, per)).collect();
+    let (low, high) = (2 * per - 1, 4 * per - 1);
+    for integrator in [false, true] {
+        let id = identify(&rec, &IdentConfig { integrator, ..IdentConfig::default() }).unwrap();
+        let spec = ControllerSpec { mode: Mode::Ngidz, ..ControllerSpec::default() };
+        let mut ctrl = Controller::new(&id.model, &spec, cfg.ts).unwrap();
+        let d = ctrl.design().clone();
+        let bias = d.h / d.static_feedback_gain() - 1.0;
+        let mut plant = Rig::new(&cfg, &Effects::none(), 1).unwrap();
+        plant.set_position(levels[0]).unwrap();
+        let run = closed_loop(&mut plant, &mut ctrl, &r);
+        let err = |k: usize| run.y[k] - r[k];
+        let (shift, expected) = (err(high) - err(low), bias * (levels[3] - levels[1]));
+        println!(
+            "integrator {integrator}: A(1) = {:.2e}, H/G(1) − 1 = {bias:.2e}; errors {:.3} mm at {} m, {:.3} mm at {} m: \
+             shift {:.3} mm, analytic {:.3} mm",
+            1.0 + id.model.arx.a.iter().sum::<f64>(),
+            err(low) * 1e3,
+            levels[1],
+            err(high) * 1e3,
+            levels[3],
+            shift * 1e3,
+            expected * 1e3
+        );
+        if integrator {
+            assert!(bias.abs() < 1e-9, "an integrator's H is its G(1): {bias:e}");
+        } else {
+            assert!(expected < -0.5e-3, "the free fit's bias over 0.3 m is −0.5 mm or more: {expected:e}");
+        }
+        assert!((shift - expected).abs() < 0.3e-3, "shift {shift:e} m vs analytic {expected:e} m");
+    }
+}

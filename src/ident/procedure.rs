@@ -22,7 +22,8 @@
 //! ≈ 90 % 50-step fit on held-out data where na = 2 gives ≈ 65 %, and larger orders gain nothing.
 //!
 //! The ARX acts on deviations from `y0 = y[0]` of the recording (see [`crate::model::Hammerstein`]),
-//! so `Hammerstein::predict` on the same recording reproduces the figures reported here.
+//! so `Hammerstein::predict` on the same recording reproduces the figures reported here. With
+//! [`IdentConfig::integrator`] A(1) = 0 and y0 drops out.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -102,6 +103,11 @@ pub struct IdentConfig {
     pub end_stops: Option<EndStops>,
     /// δ of the final RLS pass (on regressors scaled to unit rms).
     pub rls_delta: f64,
+    /// Identify an integrator, A(1) = 0: the cylinder's position integrates its velocity. The
+    /// default `false` fits A freely about the first sample `y[0]`, as MATLAB's `arx` and the paper
+    /// do; its small A(1) ≠ 0 makes H ≠ G(1), so on the rig the loop settles off target by about
+    /// A(1)F(1)/T(1) of the absolute position (see [`super::separable`]).
+    pub integrator: bool,
 }
 
 impl Default for IdentConfig {
@@ -120,6 +126,7 @@ impl Default for IdentConfig {
             k_step_horizon: 50,
             end_stops: Some(EndStops::default()),
             rls_delta: 1e8,
+            integrator: false,
         }
     }
 }
@@ -313,7 +320,7 @@ pub fn identify_signals(u: &[f64], y: &[f64], ts: f64, cfg: &IdentConfig) -> Res
         ));
     }
     let y0 = y[0];
-    let reg = DzRegression::new(u, y, y0, fit_rows.clone(), cfg.na, cfg.nb, cfg.nk)?;
+    let reg = DzRegression::new(u, y, y0, fit_rows.clone(), cfg.na, cfg.nb, cfg.nk)?.integrating(cfg.integrator);
     let m_rows = fit_rows.len() as f64;
     if fit_rows.iter().all(|&t| y[t] == y[t - 1]) {
         return data("no motion in the usable fitting samples: y does not change".into());
@@ -357,15 +364,17 @@ pub fn identify_signals(u: &[f64], y: &[f64], ts: f64, cfg: &IdentConfig) -> Res
     }
     let dz = dead_zone(&pso.best);
 
-    // Final pass at the chosen dead-zone: explicit regressor, QR reference and RLS.
-    let p = reg.n_params();
+    // Final pass at the chosen dead-zone: explicit regressor, QR reference and RLS, over the free
+    // parameters (all but θ₀ = −A(1) for an integrator).
+    let free: Vec<usize> = (0..reg.n_params()).filter(|&c| !(c == 0 && reg.is_integrating())).collect();
+    let p = free.len();
     let mut phi = DMatrix::zeros(fit_rows.len(), p);
     let mut target = DVector::zeros(fit_rows.len());
-    let mut row = vec![0.0; p];
+    let mut row = vec![0.0; reg.n_params()];
     for (r, &t) in fit_rows.iter().enumerate() {
         target[r] = reg.regressor(t, &dz, &mut row);
-        for (c, v) in row.iter().enumerate() {
-            phi[(r, c)] = *v;
+        for (c, &f) in free.iter().enumerate() {
+            phi[(r, c)] = row[f];
         }
     }
     let scale: Vec<f64> = (0..p)
@@ -405,7 +414,11 @@ pub fn identify_signals(u: &[f64], y: &[f64], ts: f64, cfg: &IdentConfig) -> Res
     };
     let resid = &target - &phi * DVector::from_column_slice(&theta);
     let one_step_mse = resid.norm_squared() / m_rows;
-    let arx = reg.to_arx(&theta)?;
+    let mut theta_all = vec![0.0; reg.n_params()];
+    for (&f, v) in free.iter().zip(&theta) {
+        theta_all[f] = *v;
+    }
+    let arx = reg.to_arx(&theta_all)?;
     let model =
         Hammerstein::new(dz, arx).map_err(|e| IdentError::Data(format!("identified model is not usable: {e}")))?;
 

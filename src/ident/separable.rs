@@ -9,6 +9,13 @@
 //! columns are far less collinear than `y(t−1), y(t−2), …`, and the residual sum of squares is a
 //! small difference of much smaller numbers, so it can be taken from the normal equations.
 //!
+//! **The integrator.** Position is the integral of the piston's velocity. An
+//! [`integrating`](DzRegression::integrating) regression holds c₀ = −A(1) at 0: A has its root
+//! exactly at z = 1, and the operating point y0 drops out. A free c₀ (the default, MATLAB's and
+//! the paper's ARX) fits a weak spring about y0 that the cylinder does not have: the rig's
+//! identification gives A(1) ≈ −2e-5, a root at 1.0005. A controller designed from it has
+//! H ≠ G(1), and on the rig its linear loop settles about 0.3 % of the absolute position off target.
+//!
 //! **Cheap candidates.** The output columns do not depend on the dead-zone: their Gram block is
 //! computed once. A product `Σ_t u_d(u(t−l)) z(t)` with a fixed column z only depends on which side
 //! of the band each `u(t−l)` falls, so after sorting the rows by `u(t−l)` it is read off prefix and
@@ -52,6 +59,8 @@ pub struct DzRegression {
     /// Σ z_0².
     z0z0: f64,
     lags: Vec<LagSums>,
+    /// c₀ = −A(1) held at 0 (see the module docs).
+    integrating: bool,
 }
 
 /// A least-squares solution in delta form: `theta = [c₀, c₁…c_{na−1}, b₁…b_nb]`.
@@ -127,6 +136,7 @@ impl DzRegression {
             hy: vec![0.0; na],
             z0z0: 0.0,
             lags: Vec::new(),
+            integrating: false,
         };
         let mut z = vec![0.0; na + 1];
         for &t in &reg.rows {
@@ -141,6 +151,16 @@ impl DzRegression {
         }
         reg.lags = (0..nb).map(|j| reg.lag_sums(j)).collect();
         Ok(reg)
+    }
+
+    /// Hold c₀ = −A(1) at 0: the ARX is an integrator (its θ₀ is 0, its regressor column 0 is 0).
+    pub fn integrating(mut self, on: bool) -> Self {
+        self.integrating = on;
+        self
+    }
+
+    pub fn is_integrating(&self) -> bool {
+        self.integrating
     }
 
     pub fn rows(&self) -> &[usize] {
@@ -203,7 +223,8 @@ impl DzRegression {
         LagSums { keys, pre, suf }
     }
 
-    /// Normal equations `G θ = h` for a candidate, and `Σ z₀²`. `G` is p × p row-major.
+    /// Normal equations `G θ = h` for a candidate, and `Σ z₀²`. `G` is p × p row-major (for an
+    /// integrating regression, row and column 0 are those of θ₀ = 0).
     pub fn normal_equations(&self, dz: &DeadZone) -> (Vec<f64>, Vec<f64>, f64) {
         let (na, nb) = (self.na, self.nb);
         let p = na + nb;
@@ -251,6 +272,15 @@ impl DzRegression {
                 }
             }
         }
+        if self.integrating {
+            // θ₀ decoupled and pinned to 0: the other unknowns solve the reduced problem.
+            for i in 0..p {
+                g[i] = 0.0;
+                g[i * p] = 0.0;
+            }
+            g[0] = 1.0;
+            h[0] = 0.0;
+        }
         (g, h, self.z0z0)
     }
 
@@ -270,6 +300,9 @@ impl DzRegression {
         let z = &mut z[..self.na + 1];
         self.output_columns(t, z);
         phi[..self.na].copy_from_slice(&z[1..]);
+        if self.integrating {
+            phi[0] = 0.0;
+        }
         for j in 0..self.nb {
             phi[self.na + j] = dz.apply(self.u[t - self.nk - j]);
         }

@@ -65,6 +65,12 @@ pub struct Args {
     /// Keep samples at the end stops (e.g. a recording in other coordinates).
     #[arg(long)]
     no_stop_rejection: bool,
+    /// Identify an integrator: A(1) = 0, one root of A exactly at z = 1 (the cylinder's position
+    /// integrates its velocity). Without it A is fitted freely, as MATLAB's arx and the paper do;
+    /// its small A(1) ≠ 0 makes the designed loop settle about A(1)F(1)/T(1) of the absolute
+    /// position off target on the rig (README, "The integrator").
+    #[arg(long)]
+    integrator: bool,
     /// Print the result as JSON (the model file's content) instead of text.
     #[arg(long)]
     json: bool,
@@ -79,6 +85,7 @@ pub fn run(a: Args) -> CliResult {
         nk: a.nk,
         fit_fraction: a.fit_fraction,
         k_step_horizon: a.horizon,
+        integrator: a.integrator,
         ..Default::default()
     };
     cfg.pso.seed = a.seed;
@@ -126,7 +133,15 @@ pub fn run(a: Args) -> CliResult {
     println!("ARX: na = {}, nb = {}, nk = {}", m.arx.na(), m.arx.nb(), m.arx.nk);
     println!("  a = [{}]", fmt(&m.arx.a));
     println!("  b = [{}]", fmt(&m.arx.b));
-    println!("  operating point y0 = {} m", id.y0);
+    let a_at_1 = 1.0 + m.arx.a.iter().sum::<f64>();
+    if a.integrator {
+        println!(
+            "  A(1) = 0 (to {:.0e}): an integrator (--integrator), so no operating point",
+            a_at_1.abs().max(1e-16)
+        );
+    } else {
+        println!("  A(1) = {a_at_1:.3e}, about the operating point y0 = {} m", id.y0);
+    }
     let f = &id.fit;
     println!("fit on the held-out tail (samples {}..{}), NRMSE %:", id.fit_end, id.n_samples);
     println!("  one-step         {:8.3}", f.one_step_fit_pct);
