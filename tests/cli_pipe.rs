@@ -1,4 +1,5 @@
-//! `epa … | head`: a reader that closes the pipe early must not make the CLI panic.
+//! `epa … | head`: a reader that closes the pipe early must not make the CLI panic; and the
+//! experiment's one switch of the identification, `--integrator`, reaches the model it writes.
 
 use std::io::Read;
 use std::process::{Command, Stdio};
@@ -22,4 +23,20 @@ fn a_closed_stdout_ends_the_cli_without_a_panic() {
         use std::os::unix::process::ExitStatusExt;
         assert_eq!(status.signal(), Some(libc::SIGPIPE), "ended by SIGPIPE, as `cat` would: {status:?}");
     }
+}
+
+#[test]
+fn experiment_integrator_writes_a_model_with_a_root_at_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let a_at_1 = |extra: &[&str]| {
+        let out = dir.path().join(extra.join("_"));
+        let mut args = vec!["experiment", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = Command::new(env!("CARGO_BIN_EXE_epa")).args(&args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let m = epa::model::ModelFile::load(&out.join("model.json")).unwrap();
+        1.0 + m.arx.a.iter().sum::<f64>()
+    };
+    let (free, fixed) = (a_at_1(&[]), a_at_1(&["--integrator"]));
+    assert!(free.abs() > 1e-6 && fixed.abs() < 1e-12, "A(1): free {free:e}, --integrator {fixed:e}");
 }
