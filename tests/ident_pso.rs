@@ -110,6 +110,9 @@ fn bad_settings_are_refused() {
     assert!(minimise(f, &[], &[], &d).is_err());
     assert!(minimise(f, &[(1.0, 0.0)], &[], &d).is_err());
     assert!(minimise(f, &[(0.0, f64::INFINITY)], &[], &d).is_err());
+    // Finite ends whose width overflows (it drew random numbers over an infinite range and panicked).
+    let e = minimise(f, &[(-1e308, 1e308)], &[], &d).unwrap_err().to_string();
+    assert!(e.contains("finite width"), "{e}");
     assert!(minimise(f, &[(0.0, 1.0)], &[], &PsoConfig { particles: 1, ..d.clone() }).is_err());
     assert!(minimise(f, &[(0.0, 1.0)], &[], &PsoConfig { c1: -1.0, ..d.clone() }).is_err());
     assert!(minimise(f, &[(0.0, 1.0)], &[vec![0.0, 1.0]], &d).is_err());

@@ -81,9 +81,10 @@ impl PsoConfig {
             return Err(IdentError::Config("PSO needs at least one dimension".into()));
         }
         for (i, &(lo, hi)) in bounds.iter().enumerate() {
-            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            // The width too must be finite: velocities and the random draws are taken over it.
+            if !(lo.is_finite() && hi.is_finite() && lo < hi && (hi - lo).is_finite()) {
                 return Err(IdentError::Config(format!(
-                    "PSO bounds of dimension {i} are not a finite interval lo < hi: [{lo}, {hi}]"
+                    "PSO bounds of dimension {i} are not a finite interval lo < hi of finite width: [{lo}, {hi}]"
                 )));
             }
         }
