@@ -35,8 +35,10 @@ fn experiment_integrator_writes_a_model_with_a_root_at_one() {
         let o = Command::new(env!("CARGO_BIN_EXE_epa")).args(&args).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let m = epa::model::ModelFile::load(&out.join("model.json")).unwrap();
-        1.0 + m.arx.a.iter().sum::<f64>()
+        let said = m.source.unwrap_or_default().contains("A(1) = 0 (an integrator)");
+        (1.0 + m.arx.a.iter().sum::<f64>(), said)
     };
     let (free, fixed) = (a_at_1(&[]), a_at_1(&["--integrator"]));
-    assert!(free.abs() > 1e-6 && fixed.abs() < 1e-12, "A(1): free {free:e}, --integrator {fixed:e}");
+    assert!(free.0.abs() > 1e-6 && fixed.0.abs() < 1e-12, "A(1): free {free:?}, --integrator {fixed:?}");
+    assert!(!free.1 && fixed.1, "model.json's source says whether A(1) was held at 0");
 }

@@ -161,8 +161,9 @@ fn a_fixed_parameter_set_while_stepping_is_refused_by_the_fmu() {
         let msg = e.to_string();
         assert!(msg.contains(call) && msg.contains(&format!("vr {vr} is not an input")), "{msg}");
     }
-    // The refused values did not land: Kp is still 0.7, so u = 0.7 (r - y).
-    c.do_step(0.0, 0.01).unwrap();
+    // The refused Kp and enabled did not land: u = 0.7 (r − y), not 1.0 (r − y) or 0. (Getters are
+    // allowed after fmi2Error; u is direct feedthrough, so no step is needed. The refused mode 2
+    // would only clip at u_max = 10 V: its refusal is checked by the message alone.)
     let mut u = [0.0];
     c.get_real(&[2], &mut u).unwrap();
     approx::assert_relative_eq!(u[0], 0.7 * 0.05, epsilon = 1e-12);

@@ -183,8 +183,10 @@ fn rig_server_faults_stop_the_valve_with_exit_code_1() {
                 .map(|rec| rec.len() as u64 - 1);
             ((o, log), stale_at)
         };
-        // The expected tick of a stale fault is the first the injection can fault at.
-        let (o, log) = if kind == "stale" { rerun_while_stalled(&name, tick as u64, run) } else { run().0 };
+        // The expected tick of a stale fault is the first the injection can fault at. Only a
+        // real-time run can meet a machine's stall first; in --fast an early fault is the host's.
+        let stall_possible = kind == "stale" && pace == "--realtime";
+        let (o, log) = if stall_possible { rerun_while_stalled(&name, tick as u64, run) } else { run().0 };
         assert_eq!(o.status.code(), Some(1), "{fault}: {}", stderr(&o));
         let err = stderr(&o);
         let line =

@@ -113,6 +113,10 @@ fn bad_settings_are_refused() {
     // Finite ends whose width overflows (it drew random numbers over an infinite range and panicked).
     let e = minimise(f, &[(-1e308, 1e308)], &[], &d).unwrap_err().to_string();
     assert!(e.contains("finite width"), "{e}");
+    // A finite width whose velocity range (± fraction × width) overflows.
+    let wide = PsoConfig { max_velocity_fraction: 1.0, ..d.clone() };
+    let e = minimise(f, &[(0.0, 1e308)], &[], &wide).unwrap_err().to_string();
+    assert!(e.contains("overflows"), "{e}");
     assert!(minimise(f, &[(0.0, 1.0)], &[], &PsoConfig { particles: 1, ..d.clone() }).is_err());
     assert!(minimise(f, &[(0.0, 1.0)], &[], &PsoConfig { c1: -1.0, ..d.clone() }).is_err());
     assert!(minimise(f, &[(0.0, 1.0)], &[vec![0.0, 1.0]], &d).is_err());

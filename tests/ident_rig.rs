@@ -60,6 +60,7 @@ fn an_identified_integrator_settles_on_target_at_any_position() {
     let per = (4.0 / cfg.ts) as usize;
     let r: Vec<f64> = levels.iter().flat_map(|&l| std::iter::repeat_n(l, per)).collect();
     let (low, high) = (2 * per - 1, 4 * per - 1);
+    let mut shifts = Vec::new();
     for integrator in [false, true] {
         let id = identify(&rec, &IdentConfig { integrator, ..IdentConfig::default() }).unwrap();
         let spec = ControllerSpec { mode: Mode::Ngidz, ..ControllerSpec::default() };
@@ -88,5 +89,10 @@ fn an_identified_integrator_settles_on_target_at_any_position() {
             assert!(expected < -0.5e-3, "the free fit's bias over 0.3 m is −0.5 mm or more: {expected:e}");
         }
         assert!((shift - expected).abs() < 0.3e-3, "shift {shift:e} m vs analytic {expected:e} m");
+        shifts.push(shift);
     }
+    assert!(
+        shifts[1].abs() < 0.3 * shifts[0].abs(),
+        "the integrator's shift is small beside the free fit's: {shifts:?}"
+    );
 }

@@ -154,6 +154,8 @@ pub struct Identification {
     pub rejected_samples: usize,
     /// Remarks worth showing to a user (what was rejected, fallbacks taken).
     pub notes: Vec<String>,
+    /// A(1) was held at 0 ([`IdentConfig::integrator`]).
+    pub integrator: bool,
 }
 
 impl Identification {
@@ -161,8 +163,9 @@ impl Identification {
     pub fn model_file(&self, source: &str) -> ModelFile {
         let mut f = ModelFile::new(&self.model, self.ts);
         f.fit = Some(self.fit.clone());
+        let arx = if self.integrator { "least-squares ARX with A(1) = 0 (an integrator)" } else { "least-squares ARX" };
         f.source = Some(format!(
-            "{source}; identified by epa ident (PSO over the dead-zone + least-squares ARX, final RLS); \
+            "{source}; identified by epa ident (PSO over the dead-zone + {arx}, final RLS); \
              fitted on samples 0..{} of {}, figures on the held-out tail {}..{}; {} samples rejected near the end stops",
             self.fit_end, self.n_samples, self.fit_end, self.n_samples, self.rejected_samples
         ));
@@ -471,6 +474,7 @@ pub fn identify_signals(u: &[f64], y: &[f64], ts: f64, cfg: &IdentConfig) -> Res
         n_samples: n,
         rejected_samples: rejected,
         notes,
+        integrator: cfg.integrator,
     })
 }
 

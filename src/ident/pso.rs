@@ -110,6 +110,15 @@ impl PsoConfig {
                 self.max_velocity_fraction
             )));
         }
+        // Initial velocities are drawn over ±fraction·width: that range must be finite too.
+        for (i, &(lo, hi)) in bounds.iter().enumerate() {
+            if !(2.0 * self.max_velocity_fraction * (hi - lo)).is_finite() {
+                return Err(IdentError::Config(format!(
+                    "PSO velocity limit {} × the width of dimension {i} ([{lo}, {hi}]) overflows",
+                    self.max_velocity_fraction
+                )));
+            }
+        }
         Ok(())
     }
 }
