@@ -311,3 +311,32 @@ fn pso_coefficients_are_settable_and_checked() {
         assert!(!out.exists());
     }
 }
+
+/// `--lambda` reaches the final RLS pass (the model changes and the text notes the memory), and a
+/// value outside (0, 1] is the flag's error (exit 2), not the recording's.
+#[test]
+fn identify_lambda_is_settable_and_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, _) = good_csv(dir.path());
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec!["identify", "--recording", csv.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        (epa(&args), out)
+    };
+    let (o, plain) = run("plain.json", &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (o, forgetting) = run("forgetting.json", &["--lambda", "0.999"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("λ = 0.999"), "{}", String::from_utf8_lossy(&o.stdout));
+    let (p, f) = (ModelFile::load(&plain).unwrap(), ModelFile::load(&forgetting).unwrap());
+    assert_eq!(p.deadzone, f.deadzone, "the dead-zone search is unweighted");
+    assert_ne!(p.arx.b, f.arx.b, "λ reaches the ARX");
+    for bad in ["0", "1.01", "NaN"] {
+        let (o, out) = run("bad.json", &["--lambda", bad]);
+        assert_eq!(o.status.code(), Some(2), "--lambda {bad}: {}", stderr(&o));
+        assert!(stderr(&o).contains("forgetting factor λ must be in (0, 1]"), "{}", stderr(&o));
+        assert!(!stderr(&o).contains(csv.to_str().unwrap()), "a setting is not the recording's fault: {}", stderr(&o));
+        assert!(!out.exists());
+    }
+}

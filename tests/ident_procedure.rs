@@ -114,6 +114,72 @@ fn an_integrator_is_identified_with_a_root_exactly_at_one() {
     );
 }
 
+/// The truth's ARX (noise-free) with its valve gain B stepped by `gain` from sample `switch` on:
+/// a rig that changed during the recording. Written out here, like `EquationNoisePlant`.
+struct GainStep {
+    m: Hammerstein,
+    dev: Vec<f64>,
+    ud: Vec<f64>,
+    switch: usize,
+    gain: f64,
+}
+
+impl epa::model::Plant for GainStep {
+    fn output(&self) -> f64 {
+        self.dev.last().unwrap() + Y0
+    }
+    fn step(&mut self, u: f64) {
+        self.ud.push(self.m.deadzone.apply(u));
+        let t = self.dev.len();
+        let g = if t >= self.switch { self.gain } else { 1.0 };
+        let mut v = 0.0;
+        for (i, ai) in self.m.arx.a.iter().enumerate() {
+            if let Some(j) = t.checked_sub(1 + i) {
+                v -= ai * self.dev[j];
+            }
+        }
+        for (i, bi) in self.m.arx.b.iter().enumerate() {
+            if let Some(j) = t.checked_sub(self.m.arx.nk + i) {
+                v += g * bi * self.ud[j];
+            }
+        }
+        self.dev.push(v);
+    }
+    fn ts(&self) -> f64 {
+        TS
+    }
+}
+
+/// λ < 1 (DESIGN.md §2's forgetting factor): the valve gain rises by half at 20 s of a 60 s
+/// recording (fitted on its first 42 s). With λ = 0.998, a memory of ≈ 500 samples, the ARX has the
+/// gain the rig ended with; with λ = 1 it averages the two. Each final RLS pass agrees with least
+/// squares under its own weights, and the λ model predicts the held-out tail (after the change) better.
+#[test]
+fn a_forgetting_factor_identifies_the_rig_as_it_ended() {
+    let mut plant = GainStep { m: truth(), dev: vec![0.0], ud: Vec::new(), switch: 2000, gain: 1.5 };
+    let rec = epa::ident::record_closed_loop(&mut plant, &excitation(60.0, 2), &Default::default());
+    let plain = identify(&rec, &truth_orders()).unwrap();
+    let forgetting = identify(&rec, &IdentConfig { rls_lambda: 0.998, ..truth_orders() }).unwrap();
+    // Steady speed at a command of ±3 V (the dead-zone search is unweighted, so break points and
+    // B trade off: compare what the model does with a command, not B alone).
+    let speed = |m: &Hammerstein, u: f64, gain: f64| gain * velocity_gain(&m.arx) * m.deadzone.apply(u);
+    for u in [3.0, -3.0] {
+        let late = speed(&truth(), u, 1.5);
+        let (vp, vf) = (speed(&plain.model, u, 1.0), speed(&forgetting.model, u, 1.0));
+        println!("speed at {u} V: λ = 1 {vp:.4}, λ = 0.998 {vf:.4}, the rig after the change {late:.4} m/s");
+        // Within 5 %: the unweighted dead-zone, fitted across both gains, leaves 0.3–3.2 % today.
+        assert!(((vf - late) / late).abs() < 0.05, "λ = 0.998 at {u} V: {vf} vs {late}");
+        assert!(((vp - late) / late).abs() > 0.1, "λ = 1 averages before and after at {u} V: {vp} vs {late}");
+    }
+    for id in [&plain, &forgetting] {
+        assert!(id.rls_ls_rel_diff <= 1e-6, "RLS vs weighted least squares: {:e}", id.rls_ls_rel_diff);
+    }
+    assert!(forgetting.notes.iter().any(|n| n.contains("λ = 0.998")), "{:?}", forgetting.notes);
+    assert!(forgetting.fit.k_step_fit_pct > plain.fit.k_step_fit_pct, "{:?} vs {:?}", forgetting.fit, plain.fit);
+    let e = identify(&rec, &IdentConfig { rls_lambda: 1.5, ..truth_orders() }).unwrap_err().to_string();
+    assert!(e.contains("forgetting factor λ must be in (0, 1]"), "{e}");
+}
+
 #[test]
 fn recovers_the_truth_from_measurement_noise_across_seeds() {
     // White noise on y is not the ARX noise structure: least squares is slightly biased on A.

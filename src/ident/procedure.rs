@@ -103,6 +103,11 @@ pub struct IdentConfig {
     pub end_stops: Option<EndStops>,
     /// δ of the final RLS pass (on regressors scaled to unit rms).
     pub rls_delta: f64,
+    /// Forgetting factor λ ∈ (0, 1] of the final RLS pass (DESIGN.md §2; default 1). Below 1 the
+    /// ARX weights the fitting rows by λ^(age), a memory of about 1/(1 − λ) samples, so a rig
+    /// that changed during the recording is identified as it ended. The dead-zone search stays
+    /// unweighted; the reference the RLS is checked against is least squares with the same weights.
+    pub rls_lambda: f64,
     /// Identify an integrator, A(1) = 0: the cylinder's position integrates its velocity. The
     /// default `false` fits A freely about the first sample `y[0]`, as MATLAB's `arx` and the paper
     /// do; its small A(1) ≠ 0 makes H ≠ G(1), so on the rig the loop settles off target by about
@@ -126,6 +131,7 @@ impl Default for IdentConfig {
             k_step_horizon: 50,
             end_stops: Some(EndStops::default()),
             rls_delta: 1e8,
+            rls_lambda: 1.0,
             integrator: false,
         }
     }
@@ -233,6 +239,9 @@ fn validate(cfg: &IdentConfig) -> Result<(), IdentError> {
     }
     if !(cfg.rls_delta > 0.0 && cfg.rls_delta.is_finite()) {
         return cerr(format!("RLS δ must be positive (got {})", cfg.rls_delta));
+    }
+    if !(cfg.rls_lambda > 0.0 && cfg.rls_lambda <= 1.0) {
+        return cerr(format!("RLS forgetting factor λ must be in (0, 1] (got {})", cfg.rls_lambda));
     }
     Ok(())
 }
@@ -390,8 +399,19 @@ pub fn identify_signals(u: &[f64], y: &[f64], ts: f64, cfg: &IdentConfig) -> Res
             }
         })
         .collect();
-    let theta_ls = lstsq(&phi, &target)?;
-    let mut rls = Rls::new(p, cfg.rls_delta, 1.0)?;
+    // The reference: least squares with RLS's weights, λ^(M−1−r) on the squared error of row r.
+    let theta_ls = if cfg.rls_lambda == 1.0 {
+        lstsq(&phi, &target)?
+    } else {
+        let m = fit_rows.len();
+        let w = DVector::from_fn(m, |r, _| cfg.rls_lambda.powf(0.5 * (m - 1 - r) as f64));
+        let mut phi_w = phi.clone();
+        for (r, mut row) in phi_w.row_iter_mut().enumerate() {
+            row *= w[r];
+        }
+        lstsq(&phi_w, &target.component_mul(&w))?
+    };
+    let mut rls = Rls::new(p, cfg.rls_delta, cfg.rls_lambda)?;
     let mut scaled = vec![0.0; p];
     for r in 0..fit_rows.len() {
         for c in 0..p {
@@ -406,6 +426,13 @@ pub fn identify_signals(u: &[f64], y: &[f64], ts: f64, cfg: &IdentConfig) -> Res
         den += (theta_ls[c] * scale[c]).powi(2);
     }
     let rls_ls_rel_diff = (num / den.max(f64::MIN_POSITIVE)).sqrt();
+    if cfg.rls_lambda < 1.0 {
+        notes.push(format!(
+            "RLS forgetting factor λ = {}: the ARX weights the last ≈ {:.0} fitting samples most",
+            cfg.rls_lambda,
+            1.0 / (1.0 - cfg.rls_lambda)
+        ));
+    }
     let theta: Vec<f64> = if rls_ls_rel_diff <= 1e-6 {
         theta_rls
     } else {

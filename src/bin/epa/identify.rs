@@ -71,6 +71,10 @@ pub struct Args {
     /// position off target on the rig (README, "The integrator").
     #[arg(long)]
     integrator: bool,
+    /// Forgetting factor λ of the final RLS pass, in (0, 1]: below 1 the ARX weights the last
+    /// ≈ 1/(1 − λ) fitting samples most (a rig that changed during the recording).
+    #[arg(long, default_value_t = 1.0)]
+    lambda: f64,
     /// Print the result as JSON (the model file's content) instead of text.
     #[arg(long)]
     json: bool,
@@ -86,6 +90,7 @@ pub fn run(a: Args) -> CliResult {
         fit_fraction: a.fit_fraction,
         k_step_horizon: a.horizon,
         integrator: a.integrator,
+        rls_lambda: a.lambda,
         ..Default::default()
     };
     cfg.pso.seed = a.seed;
