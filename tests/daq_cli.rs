@@ -207,6 +207,34 @@ fn rig_server_faults_stop_the_valve_with_exit_code_1() {
     }
 }
 
+/// `epa daq … 2>&1 | tee log`, and tee dies (Ctrl-C reaches it too): the host's stderr is a pipe
+/// with no reader. Its fault line must not end the process (SIGPIPE) before the valve is at null:
+/// the fault row, the final null and the timing file are all there.
+#[cfg(unix)]
+#[test]
+fn a_closed_stderr_does_not_stop_the_null() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_rig_model(dir.path());
+    let out = dir.path().join("closed.csv");
+    let server = start_rig_server(dir.path(), "closed", &["--fault", "stop@80"]);
+    let backend = format!("udp:{}", server.addr);
+    let mut child = Command::new(EPA)
+        .args(["daq", "--native", model.to_str().unwrap(), "--backend", &backend, "--steps", "0.25@0,0.35@0.1"])
+        .args(["--fast", "--out", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    drop(child.stderr.take()); // the reader is gone before the host writes a line
+    let status = child.wait().unwrap();
+    let log = server.finish();
+    let rec = Recording::read_csv(&out).expect("the recording is complete");
+    let k = rec.len() - 1;
+    assert_eq!((status_col(&rec)[k].as_str(), rec.u[k]), ("fault:stale", 0.0), "{status:?}");
+    assert_ne!(log.last().unwrap().status & cmd::FINAL, 0, "the final null went out: {status:?}");
+    assert_eq!(timing_json(&out)["fault"]["kind"], "stale");
+}
+
 #[cfg(unix)]
 #[test]
 fn sigterm_sends_null_and_sigkill_loses_at_most_100_ms() {
@@ -281,6 +309,7 @@ fn usage_errors_exit_2() {
         (vec!["--native", m, "--steps", "0.25@0", "--max-stale", "0", "--out", o], "expected 1 to 100 periods"),
         (vec!["--native", m, "--steps", "0.25@0", "--max-stale", "101", "--out", o], "at most 1 s"),
         (vec!["--native", m, "--steps", "0.25@0", "--max-late", "0", "--out", o], "--max-late"),
+        (vec!["--native", m, "--steps", "0.25@0", "--u-max", "2", "--out", o], "--stuck-u 2.5 V is above --u-max 2 V"),
         (vec!["--native", m, "--steps", "0.25@0", "--max-late", "NaN", "--out", o], "--max-late"),
         (vec!["--native", m, "--steps", "0.25@0", "--out", dir.path().to_str().unwrap()], "is a directory"),
     ] {

@@ -175,7 +175,9 @@ fn fmu_setting_errors_are_usage_errors() {
     let out = dir.path().join("x.csv");
     // The last two are refused by the FMU itself, while it is set up: still the user's values.
     for (extra, words) in [
-        (vec!["--period", "0.015"], "not a whole multiple"),
+        (vec!["--period", "0.015"], "and the host must too"),
+        // A whole multiple too: two samples per tick on held inputs is not the designed loop.
+        (vec!["--period", "0.02"], "2.000 samples per tick"),
         (vec!["--param", "nosuch=1"], "nosuch"),
         (vec!["--param", "mode=7"], "mode = 7 is not an item"),
         (vec!["--param", "lc=5"], "lc = 5 is above its maximum 1"),

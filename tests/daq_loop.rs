@@ -224,3 +224,66 @@ fn a_stalled_host_is_an_overrun_unless_the_limit_allows_it() {
     assert!(report.timing.jitter.max_us > 500e3, "tick 51 started late: {:?}", report.timing.jitter);
     assert_same_loop(&rec, &reference(n));
 }
+
+/// Records every command on its way to the plant in process.
+struct Logged {
+    inner: SimBackend,
+    sent: std::rc::Rc<std::cell::RefCell<Vec<daq::Command>>>,
+}
+
+impl daq::Backend for Logged {
+    fn describe(&self) -> String {
+        self.inner.describe()
+    }
+    fn start(&mut self, ts: f64) -> Result<daq::Sample, daq::DaqError> {
+        self.inner.start(ts)
+    }
+    fn send(&mut self, cmd: &daq::Command) -> Result<(), daq::DaqError> {
+        self.sent.borrow_mut().push(*cmd);
+        self.inner.send(cmd)
+    }
+    fn receive(
+        &mut self,
+        wait: Option<daq::backend::WaitFor>,
+        out: &mut Vec<daq::backend::Received>,
+    ) -> Result<(), daq::DaqError> {
+        self.inner.receive(wait, out)
+    }
+}
+
+/// A panic inside the loop, from the controller (a bug) or from the log (eprintln! to a terminal
+/// that is gone), still leaves the valve at null: the final null commands go out, numbered after
+/// the last command sent, before the panic continues to the caller.
+#[test]
+fn a_panic_in_the_loop_still_sends_the_final_null() {
+    type Ctrl = Box<dyn Fn(f64, f64, f64) -> f64>;
+    let cases: [(&str, Ctrl, bool); 2] = [
+        ("controller", Box::new(|t, r, y| if t >= 0.3 - 1e-9 { panic!("a bug") } else { p_control(t, r, y) }), false),
+        ("log", Box::new(|t, r, y| if t >= 0.2 - 1e-9 { f64::NAN } else { p_control(t, r, y) }), true),
+    ];
+    for (what, law, log_panics) in cases {
+        let sent = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+        let mut backend = Logged { inner: SimBackend::new(Box::new(plant(0.1)), "Hammerstein"), sent: sent.clone() };
+        let mut ctrl = FnController::new("P", law);
+        let cfg = HostConfig::new(TS, 100);
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            daq::run(&cfg, &mut ctrl, &mut backend, &profile(), None, &AtomicBool::new(false), &mut |m| {
+                if log_panics {
+                    panic!("failed printing to stderr: {m}");
+                }
+            })
+        }));
+        assert!(outcome.is_err(), "{what}: the panic reaches the caller");
+        let sent = sent.borrow();
+        let last_enabled = sent.iter().rposition(|c| c.status & daq::protocol::cmd::ENABLE != 0).unwrap();
+        let tail = &sent[last_enabled + 1..];
+        assert_eq!(tail.len(), 3, "{what}: three final commands after the last enabled one: {tail:?}");
+        for c in tail {
+            assert!(c.status & daq::protocol::cmd::FINAL != 0 && c.u == 0.0, "{what}: {c:?}");
+            assert_eq!(c.seq, sent[last_enabled].seq + 1, "{what}: numbered after the last command sent");
+        }
+        // The controller panicked at tick 30 (t = 0.3 s); the NaN came at tick 20, and its fault's
+        // log line panicked before that tick's command went out.
+        assert_eq!(sent[last_enabled].seq, if log_panics { 20 } else { 30 }, "{what}");
+    }
+}

@@ -151,6 +151,8 @@ fn the_stale_limit_allows_1_s_but_never_less_than_the_default() {
 fn safety_settings_that_would_disable_a_check_are_refused() {
     assert!(SafetyConfig::default().check().is_ok());
     assert!(SafetyConfig { stuck_time: 0.0, ..SafetyConfig::default() }.check().is_ok());
+    assert!(SafetyConfig { u_max: 2.0, stuck_u: 1.5, ..SafetyConfig::default() }.check().is_ok());
+    assert!(SafetyConfig { u_max: 2.0, stuck_time: 0.0, ..SafetyConfig::default() }.check().is_ok(), "check off");
     let bad = [
         (SafetyConfig { stuck_time: f64::NAN, ..SafetyConfig::default() }, "stuck-sensor time"),
         (SafetyConfig { stuck_time: -1.0, ..SafetyConfig::default() }, "stuck-sensor time"),
@@ -159,6 +161,8 @@ fn safety_settings_that_would_disable_a_check_are_refused() {
         (SafetyConfig { u_max: f64::NAN, ..SafetyConfig::default() }, "u_max"),
         (SafetyConfig { slew: f64::NAN, ..SafetyConfig::default() }, "slew"),
         (SafetyConfig { max_stale_periods: 0, ..SafetyConfig::default() }, "stale-sample limit"),
+        // A cautious u_max below the stuck-sensor threshold (2.5 V) would silence that check.
+        (SafetyConfig { u_max: 2.0, ..SafetyConfig::default() }, "which u_max = 2 V never reaches"),
     ];
     for (cfg, name) in bad {
         let e = cfg.check().unwrap_err();

@@ -13,7 +13,7 @@ pub struct FmuController {
     /// Value references of the inputs `r`, `y` and the output `u`.
     vr_in: [u32; 2],
     vr_out: [u32; 1],
-    /// The FMU's own discrete period and the host's communication step (a multiple of it).
+    /// The FMU's own discrete period and the host's communication step (the same).
     ts: f64,
     step: f64,
     label: String,
@@ -32,7 +32,7 @@ fn fmu_err(path: &Path, e: CosimError) -> DaqError {
 
 impl FmuController {
     /// Load the FMU, set the start values `NAME=VALUE` of `params`, initialise at t = 0, and check
-    /// that `period` (default: the FMU's Ts) is a whole multiple of the FMU's Ts.
+    /// that `period` (default: the FMU's Ts) is the FMU's Ts.
     pub fn load(path: &Path, params: &[String], period: Option<f64>) -> Result<Self, DaqError> {
         let err = |e: CosimError| fmu_err(path, e);
         let fmu = Fmu::load(path).map_err(err)?;
@@ -68,12 +68,14 @@ impl FmuController {
             })?,
         };
         let step = period.unwrap_or(ts);
-        let n = (step / ts).round();
-        if ts.is_nan() || ts <= 0.0 || n < 1.0 || (step - n * ts).abs() > 1e-9 * step {
+        // One sample per tick, as the native controller: a period of n·Ts would run n samples per
+        // tick on held inputs, and the controller's history would hold commands the valve never got.
+        if !(ts > 0.0 && ts.is_finite()) || (step - ts).abs() > 1e-9 * ts {
             return Err(DaqError::Input(format!(
-                "{}: the controller runs at Ts = {ts} s; --period {step} s is not a whole multiple of it \
-                 (set --param Ts={step} to run the design at that period)",
-                path.display()
+                "{}: the controller runs at Ts = {ts} s and the host must too; --period {step} s would step it \
+                 {:.3} samples per tick on held inputs (set --param Ts={step} to run the design at that period)",
+                path.display(),
+                step / ts
             )));
         }
         let label = format!("FMU {id} ({})", path.file_name().map(|s| s.to_string_lossy()).unwrap_or_default());

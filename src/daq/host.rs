@@ -106,9 +106,44 @@ pub struct RunReport {
 
 /// Run the loop. `log` receives the one-line messages (fault, first malformed frame); `stop` is
 /// the Ctrl-C/SIGTERM flag. Errors are returned only when nothing was commanded yet (start-up);
-/// once running, every failure is a fault in the report.
+/// once running, every failure is a fault in the report. A panic inside the loop (a bug, or a
+/// `log` whose stderr is gone) still leaves the valve at null: the final null command goes out
+/// before the panic continues.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
+    cfg: &HostConfig,
+    ctrl: &mut dyn LoopController,
+    backend: &mut dyn Backend,
+    profile: &Profile,
+    rec: Option<&mut Recorder>,
+    stop: &AtomicBool,
+    log: &mut dyn FnMut(&str),
+) -> Result<RunReport, DaqError> {
+    let last = std::cell::Cell::new((0u32, 0u32));
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        run_loop(cfg, ctrl, &mut *backend, profile, rec, stop, log, &last)
+    }));
+    match outcome {
+        Ok(result) => result,
+        Err(panic) => {
+            let (seq, ack) = last.get();
+            send_final(backend, seq.wrapping_add(1), ack);
+            std::panic::resume_unwind(panic)
+        }
+    }
+}
+
+/// Leave the valve at null whatever happened (sent three times: UDP may drop one).
+fn send_final(backend: &mut dyn Backend, seq: u32, ack: u32) {
+    let fin = Command { seq, ack, status: cmd::FINAL, u: 0.0 };
+    for _ in 0..3 {
+        let _ = backend.send(&fin);
+    }
+}
+
+/// [`run`]'s body; `last` holds the (seq, ack) of the last command sent, for the final null.
+#[allow(clippy::too_many_arguments)]
+fn run_loop(
     cfg: &HostConfig,
     ctrl: &mut dyn LoopController,
     backend: &mut dyn Backend,
@@ -116,6 +151,7 @@ pub fn run(
     mut rec: Option<&mut Recorder>,
     stop: &AtomicBool,
     log: &mut dyn FnMut(&str),
+    last: &std::cell::Cell<(u32, u32)>,
 ) -> Result<RunReport, DaqError> {
     let ts = cfg.ts;
     if !(ts.is_finite() && ts > 0.0) {
@@ -250,6 +286,7 @@ pub fn run(
         let c =
             Command { seq: (k + 1) as u32, ack: newest_seq, status: if fault.is_none() { cmd::ENABLE } else { 0 }, u };
         let sent = backend.send(&c);
+        last.set((c.seq, c.ack));
         last_send = Instant::now();
         if let Err(e) = sent {
             raise(&mut fault, k, Fault::Backend(e.to_string()), log);
@@ -261,7 +298,7 @@ pub fn run(
 
         if let Some(rec) = rec.as_deref_mut() {
             if let Err(e) = rec.row(t, r, u, shown_y, &status) {
-                raise(&mut fault, k, Fault::Backend(e.to_string()), log);
+                raise(&mut fault, k, Fault::Recording(e.to_string()), log);
             }
         }
         ticks_run = k + 1;
@@ -279,13 +316,17 @@ pub fn run(
         }
     }
 
-    // Leave the valve at null whatever happened (sent three times: UDP may drop one).
-    let fin = Command { seq: (ticks_run + 1) as u32, ack: newest_seq, status: cmd::FINAL, u: 0.0 };
-    for _ in 0..3 {
-        let _ = backend.send(&fin);
-    }
+    send_final(backend, (ticks_run + 1) as u32, newest_seq);
+    // The rows still buffered: if they cannot be written (a full disk) the run's report still
+    // comes back, with the fault on it, so the user learns what happened and the sidecar is tried.
     if let Some(rec) = rec {
-        rec.flush()?;
+        if let Err(e) = rec.flush() {
+            let f = Fault::Recording(e.to_string());
+            match fault {
+                None => raise(&mut fault, ticks_run.saturating_sub(1), f, log),
+                Some(_) => log(&format!("also: {f}")),
+            }
+        }
     }
     Ok(RunReport {
         backend: backend.describe(),

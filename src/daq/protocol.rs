@@ -25,6 +25,13 @@
 //! - **streaming** ([`smp::STREAMING`] set): the rig samples on its own clock, one sample frame per
 //!   period, `ack` = the newest command it had; the host takes the newest sample.
 //!
+//! **Command timeout (both modes).** An endpoint in front of a real valve must put it at null by
+//! itself when no command came for a few periods (the virtual rig streaming: 2). The host sends a
+//! final null ([`cmd::FINAL`]) on every exit it can see, including its own panics, but it cannot
+//! send one when it is killed (SIGKILL, the out-of-memory killer), crashes inside an FMU, or loses
+//! the cable. (The virtual rig in lockstep has nothing to hold: its model only moves when a command
+//! comes.)
+//!
 //! A receiver rejects a datagram whose length, magic, version, kind or length field is wrong (a
 //! [`FrameError`]); it never guesses. A NaN or infinite value is a well-formed frame: the host's
 //! watchdog, not the decoder, treats it as a sensor fault.

@@ -81,6 +81,14 @@ impl SafetyConfig {
         if self.slew.is_nan() || self.slew <= 0.0 {
             return Err(format!("slew limit must be positive or infinite (got {})", self.slew));
         }
+        // The command is clipped to ±u_max, so a threshold above it would switch the check off.
+        if self.stuck_time > 0.0 && self.stuck_u > self.u_max {
+            return Err(format!(
+                "the stuck-sensor check watches |u| ≥ {} V, which u_max = {} V never reaches: lower the \
+                 stuck-sensor command (--stuck-u) to at most u_max, or set its time to 0 to switch it off",
+                self.stuck_u, self.u_max
+            ));
+        }
         Ok(())
     }
 }
@@ -106,6 +114,8 @@ pub enum Fault {
     Controller(String),
     /// The I/O backend failed.
     Backend(String),
+    /// The recording could not be written (a full disk): the run stops rather than go on unrecorded.
+    Recording(String),
     /// The host started a tick this late (s): it cannot keep time.
     Overrun { late_s: f64 },
     /// Ctrl-C or SIGTERM.
@@ -125,6 +135,7 @@ impl Fault {
             Fault::RigStatus { .. } => "rig_status",
             Fault::Controller(_) => "controller",
             Fault::Backend(_) => "backend",
+            Fault::Recording(_) => "recording",
             Fault::Overrun { .. } => "overrun",
             Fault::Interrupted => "interrupted",
         }
@@ -167,6 +178,7 @@ impl fmt::Display for Fault {
             }
             Fault::Controller(m) => write!(f, "controller: {m}"),
             Fault::Backend(m) => write!(f, "DAQ backend: {m}"),
+            Fault::Recording(m) => write!(f, "recording: {m}"),
             Fault::Overrun { late_s } => {
                 write!(f, "host overrun: tick started {:.1} ms after its deadline", late_s * 1e3)
             }

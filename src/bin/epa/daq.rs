@@ -100,7 +100,7 @@ pub struct Args {
     #[arg(long)]
     pub duration: Option<f64>,
 
-    /// Sample period in s (default: the controller's Ts, else 0.01).
+    /// Sample period in s (default: the controller's Ts, which a controller requires; else 0.01).
     #[arg(long)]
     pub period: Option<f64>,
 
@@ -319,6 +319,15 @@ pub fn run(args: Args) -> CliResult {
             )));
         }
     }
+    if args.stuck_time > 0.0 && args.stuck_u > args.u_max {
+        return Err(CliError::input(anyhow!(
+            "--stuck-u {} V is above --u-max {} V: the command never reaches it, so the stuck-sensor check could \
+             never fire; give --stuck-u at most {} (or --stuck-time 0 to switch the check off)",
+            args.stuck_u,
+            args.u_max,
+            args.u_max
+        )));
+    }
     if !(args.max_late.is_finite() && args.max_late > 0.0 && args.max_late <= 60.0) {
         return Err(CliError::input(anyhow!("--max-late must be between 0 and 60 s (got {})", args.max_late)));
     }
@@ -375,8 +384,15 @@ pub fn run(args: Args) -> CliResult {
 
     let stop = stop_flag()?;
     let mut rec = Recorder::create(&args.out, ts).map_err(daq_err)?;
-    let report = daq::run(&cfg, ctrl.as_mut(), backend.as_mut(), &profile, Some(&mut rec), &stop, &mut |m| {
-        eprintln!("epa daq: {m}")
+    // While the valve is commanded, nothing about stderr may end the process: a reader of a pipe
+    // that went away (`2>&1 | tee`, Ctrl-C kills tee too) would SIGPIPE it before the null goes
+    // out, and a dead terminal makes eprintln! panic. So SIGPIPE is ignored for the run and the
+    // log drops what it cannot write.
+    let report = with_sigpipe_ignored(|| {
+        daq::run(&cfg, ctrl.as_mut(), backend.as_mut(), &profile, Some(&mut rec), &stop, &mut |m| {
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "epa daq: {m}");
+        })
     })
     .map_err(daq_err)?;
     drop(rec);
@@ -401,6 +417,21 @@ pub fn run(args: Args) -> CliResult {
             args.out.display()
         ))),
     }
+}
+
+/// Run `f` with SIGPIPE ignored (a write to a closed pipe then fails instead of killing the
+/// process), restoring the disposition `main` set afterwards.
+fn with_sigpipe_ignored<T>(f: impl FnOnce() -> T) -> T {
+    #[cfg(unix)]
+    // SAFETY: changing one signal's disposition; no handler runs Rust code.
+    let previous = unsafe { libc::signal(libc::SIGPIPE, libc::SIG_IGN) };
+    let out = f();
+    #[cfg(unix)]
+    // SAFETY: as above, putting back what was there.
+    unsafe {
+        libc::signal(libc::SIGPIPE, previous);
+    }
+    out
 }
 
 fn print_summary(r: &RunReport, out: &std::path::Path, sidecar: &std::path::Path) {
