@@ -101,6 +101,12 @@ fn exit_codes_name_the_problem() {
         (loop_args(&["--connect", "CPlant.yy=CController.y", "--stop", "1"]), 2, "no variable named 'yy'"),
         (loop_args(&["--input", "CController.r=step:x@1"]), 2, "'x' is not a finite number"),
         (loop_args(&["--param", "CController.mode=abc"]), 2, "CController.mode=abc"),
+        // An output the FMU computes: refused by the importer, by FMI 2.0's rules, before any call.
+        (
+            loop_args(&["--param", "CController.u=1"]),
+            2,
+            "'CController.u=1': is an output computed by the FMU (initial=\"calculated\")",
+        ),
         (loop_args(&["--scheme", "newton"]), 2, "unknown scheme"),
         (
             loop_args(&["--step", "0.015", "--stop", "1"]),

@@ -4,7 +4,7 @@
 #[path = "../benches/c_fmu/mod.rs"]
 mod c_fmu;
 
-use epa::cosim::{CosimError, Fmu, Master, MasterConfig, Scheme, Signal, Status};
+use epa::cosim::{CosimError, Fmu, Master, MasterConfig, Phase, Scheme, Signal, Status};
 
 fn tmp() -> tempfile::TempDir {
     tempfile::tempdir().unwrap()
@@ -76,6 +76,16 @@ fn invalid_model_description_and_missing_binary() {
     assert!(matches!(e, CosimError::MissingBinary { .. }), "{e:?}");
     let msg = e.to_string();
     assert!(msg.contains("binaries/linux64/CPlant.so") && msg.contains("binaries/win64/CPlant.dll"), "{msg}");
+
+    // A modelIdentifier that is no C identifier would name a library outside the FMU.
+    let xml = std::fs::read_to_string(c_fmu::source_dir().join("CPlant.xml")).unwrap();
+    for id in ["../../../tmp/evil", "/tmp/evil", "C Plant"] {
+        let bad_id = xml.replace("modelIdentifier=\"CPlant\"", &format!("modelIdentifier=\"{id}\""));
+        assert_ne!(bad_id, xml);
+        c_fmu::pack(&f, &[("modelDescription.xml".into(), bad_id.into_bytes())]).unwrap();
+        let e = expect_err(Fmu::load(&f));
+        assert!(e.to_string().contains("is not a C identifier"), "{id}: {e}");
+    }
 }
 
 #[test]
@@ -111,6 +121,24 @@ fn fmi2error_names_the_call_and_carries_the_log() {
     let msg = e.to_string();
     assert!(msg.contains("fmi2DoStep") && msg.contains("fmi2Error") && msg.contains("0.015"), "{msg}");
     assert!(!e.is_input_error());
+}
+
+/// After fmi2Error FMI 2.0 allows only fmi2Reset or fmi2FreeInstance: `finish` does not call
+/// fmi2Terminate on the failed instance (refused by the importer, naming why), and still
+/// terminates the other one.
+#[test]
+fn finish_after_an_error_terminates_only_what_may_be_terminated() {
+    let d = tmp();
+    let mut cfg = loop_config();
+    cfg.step = Some(0.015);
+    let mut m = master(d.path(), &cfg).unwrap();
+    expect_err(m.run(|_| {}));
+    let e = expect_err(m.finish());
+    let CosimError::Usage { call, reason, instance, .. } = &e else { panic!("{e:?}") };
+    assert_eq!((*call, instance.as_str()), ("fmi2Terminate", "CController"));
+    assert!(reason.contains("only fmi2Reset or freeing"), "{reason}");
+    let phases: Vec<Phase> = m.instances().iter().map(|i| i.phase()).collect();
+    assert_eq!(phases, [Phase::Failed, Phase::Terminated], "the plant was terminated all the same");
 }
 
 #[test]

@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use fmi_rs::model_description::fmi2 as md;
-pub use fmi_rs::model_description::fmi2::{Causality, Variability};
+pub use fmi_rs::model_description::fmi2::{Causality, Initial, Variability};
 
 use super::error::CosimError;
 
@@ -73,9 +73,37 @@ pub struct Variable {
     pub ty: VarType,
     pub causality: Causality,
     pub variability: Variability,
+    /// The `initial` attribute as written (None: the FMI 2.0 default for the combination).
+    pub initial: Option<Initial>,
     pub start: Option<Value>,
     pub unit: Option<String>,
     pub description: Option<String>,
+}
+
+impl Variable {
+    /// Why no fmi2Set* may ever touch this variable (FMI 2.0 §2.2.7 and the Co-Simulation state
+    /// table): a constant, a calculated parameter, the independent variable, or a variable the FMU
+    /// computes (`initial="calculated"`, the default for outputs and locals). `None`: settable in
+    /// some state (parameters and exact/approx start values before initialization, inputs).
+    pub fn never_settable(&self) -> Option<&'static str> {
+        if self.variability == Variability::Constant {
+            return Some("a constant");
+        }
+        match self.causality {
+            Causality::Input => None,
+            Causality::CalculatedParameter => Some("a calculatedParameter, computed by the FMU"),
+            Causality::Independent => Some("the independent variable (time)"),
+            Causality::Parameter => None,
+            Causality::Output | Causality::Local => match self.initial.unwrap_or(Initial::Calculated) {
+                Initial::Exact | Initial::Approx => None,
+                Initial::Calculated => Some(if self.causality == Causality::Output {
+                    "an output computed by the FMU (initial=\"calculated\")"
+                } else {
+                    "a local variable computed by the FMU (initial=\"calculated\")"
+                }),
+            },
+        }
+    }
 }
 
 /// `DefaultExperiment`; every field is optional in FMI 2.0.
@@ -149,6 +177,17 @@ impl ModelInfo {
         if cs.modelIdentifier.trim().is_empty() {
             return Err(bad(origin, "empty modelIdentifier"));
         }
+        // It names the binary (binaries/linux64/<id>.so) and prefixes the C functions (FMI 2.0
+        // §2.2.1): a C identifier. Anything else, e.g. "../x", would point outside the FMU.
+        let id = &cs.modelIdentifier;
+        let c_identifier = id.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !c_identifier {
+            return Err(bad(
+                origin,
+                format!("modelIdentifier \"{id}\" is not a C identifier ([A-Za-z_][A-Za-z0-9_]*)"),
+            ));
+        }
         let mut variables = Vec::with_capacity(desc.modelVariables.len());
         let mut by_name = HashMap::with_capacity(desc.modelVariables.len());
         for (i, sv) in desc.modelVariables.iter().enumerate() {
@@ -174,6 +213,7 @@ impl ModelInfo {
                 ty,
                 causality: sv.causality,
                 variability: sv.variability,
+                initial: sv.initial,
                 start,
                 unit,
                 description: sv.description.clone(),
@@ -294,5 +334,43 @@ impl ModelInfo {
             .map(|(i, _)| i)
             .collect();
         outputs.iter().any(|&o| self.output_depends_on(o, input))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn var(causality: Causality, variability: Variability, initial: Option<Initial>) -> Variable {
+        let (name, vr, ty) = ("x".to_owned(), 0, VarType::Real);
+        Variable { name, vr, ty, causality, variability, initial, start: None, unit: None, description: None }
+    }
+
+    /// FMI 2.0's table of settable variables, combination by combination.
+    #[test]
+    fn what_can_never_be_set() {
+        use Causality::*;
+        use Variability::*;
+        let settable = [
+            var(Parameter, Fixed, None),
+            var(Parameter, Tunable, Some(Initial::Approx)),
+            var(Input, Continuous, None),
+            var(Output, Discrete, Some(Initial::Exact)),
+            var(Local, Continuous, Some(Initial::Approx)),
+        ];
+        for v in &settable {
+            assert_eq!(v.never_settable(), None, "{:?} {:?} {:?}", v.causality, v.variability, v.initial);
+        }
+        let refused = [
+            (var(Output, Discrete, None), "an output"),
+            (var(Output, Continuous, Some(Initial::Calculated)), "an output"),
+            (var(Local, Discrete, None), "a local variable"),
+            (var(CalculatedParameter, Fixed, None), "calculatedParameter"),
+            (var(Independent, Continuous, None), "independent"),
+            (var(Output, Constant, None), "a constant"),
+        ];
+        for (v, why) in &refused {
+            assert!(v.never_settable().is_some_and(|m| m.contains(why)), "{:?}: {:?}", v.causality, v.never_settable());
+        }
     }
 }

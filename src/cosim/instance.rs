@@ -238,7 +238,14 @@ impl Instance {
         self.exit_initialization_mode()
     }
 
+    /// `fmi2Terminate`, allowed from stepComplete only: after a failed call FMI 2.0 allows just
+    /// fmi2Reset or fmi2FreeInstance, so it is refused here instead of called.
     pub fn terminate(&mut self) -> Result<(), CosimError> {
+        if self.phase == Phase::Failed {
+            return Err(
+                self.usage("fmi2Terminate", "a call failed before: only fmi2Reset or freeing the instance is allowed")
+            );
+        }
         let s = unsafe { (self.api.terminate)(self.comp) };
         self.check("fmi2Terminate", s)?;
         self.phase = Phase::Terminated;
@@ -332,6 +339,13 @@ impl Instance {
     /// Sets a variable by name with a typed value (Integer values also set Enumerations).
     pub fn set(&mut self, name: &str, value: &Value) -> Result<(), CosimError> {
         let v = self.variable(name)?.clone();
+        if let Some(what) = v.never_settable() {
+            return Err(CosimError::BadVariable {
+                fmu: self.fmu_name().to_owned(),
+                name: name.to_owned(),
+                reason: format!("is {what}: it cannot be set"),
+            });
+        }
         let mismatch = |want: &str| CosimError::BadVariable {
             fmu: self.fmu_name().to_owned(),
             name: name.to_owned(),

@@ -252,7 +252,7 @@ impl Master {
         for (&(i, v), src) in &sources {
             if let Source::External(e) = *src {
                 let vr = instances[i].info().variables[v].vr;
-                instances[i].set_real(&[vr], &[slots[externals[e].slot]])?;
+                instances[i].set_real(&[vr], &[slots[externals[e].slot]]).map_err(CosimError::during_setup)?;
             }
         }
         for inst in instances.iter_mut() {
@@ -553,8 +553,15 @@ impl Master {
             return Err(config_err("this co-simulation is already finished"));
         }
         self.finished = true;
+        // Every instance is terminated even if one fails; the first failure is reported.
+        let mut first_err = None;
         for inst in self.instances.iter_mut() {
-            inst.terminate()?;
+            if let Err(e) = inst.terminate() {
+                first_err.get_or_insert(e);
+            }
+        }
+        if let Some(e) = first_err {
+            return Err(e);
         }
         Ok(RunSummary {
             steps: self.n_steps,

@@ -34,7 +34,9 @@ mod master;
 mod signal;
 mod spec;
 
-pub use description::{Capabilities, Causality, DefaultExperiment, ModelInfo, Value, VarType, Variability, Variable};
+pub use description::{
+    Capabilities, Causality, DefaultExperiment, Initial, ModelInfo, Value, VarType, Variability, Variable,
+};
 pub use error::{CosimError, LogMessage, Status};
 pub use fmu::{Fmu, PLATFORM};
 pub use instance::{Instance, InstanceOptions, Phase, StateId};
