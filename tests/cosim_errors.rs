@@ -141,6 +141,26 @@ fn finish_after_an_error_terminates_only_what_may_be_terminated() {
     assert_eq!(phases, [Phase::Failed, Phase::Terminated], "the plant was terminated all the same");
 }
 
+/// fmi2SetFMUstate is FMI 2.0's way back from fmi2Error: afterwards the instance steps and
+/// terminates again.
+#[test]
+fn a_restored_state_recovers_from_an_error() {
+    let d = tmp();
+    let f = c_fmu::build_fmu(d.path(), c_fmu::CONTROLLER).unwrap();
+    let fmu = Fmu::load(&f).unwrap();
+    let mut c = fmu.instantiate("c").unwrap();
+    c.initialize(0.0, None).unwrap();
+    let saved = c.get_state().unwrap();
+    expect_err(c.do_step(0.0, 0.015));
+    assert_eq!(c.phase(), Phase::Failed);
+    assert!(matches!(c.terminate(), Err(CosimError::Usage { .. })), "no fmi2Terminate after fmi2Error");
+    c.set_state(saved).unwrap();
+    assert_eq!(c.phase(), Phase::Stepping);
+    c.do_step(0.0, 0.01).unwrap();
+    c.terminate().unwrap();
+    assert_eq!(c.phase(), Phase::Terminated);
+}
+
 #[test]
 fn failing_initialization_is_reported() {
     let d = tmp();

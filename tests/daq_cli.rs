@@ -68,6 +68,17 @@ fn sim_fast_reproduces_the_native_closed_loop_exactly() {
     let j = timing_json(&out);
     assert_eq!(j["completed"], true);
     assert_eq!(j["timing"]["mode"], "fast");
+    assert_eq!(j["recording_error"], serde_json::Value::Null, "the recording is complete");
+    assert_eq!((&j["safety"]["u_max"], &j["safety"]["stuck_u"]), (&5.0.into(), &2.5.into()));
+
+    // A lower --u-max takes the stuck-sensor threshold down with it (half of it), so that check
+    // stays on; an explicit --stuck-u above --u-max is refused (usage_errors_exit_2).
+    let low = dir.path().join("low.csv");
+    let (m, l) = (model.to_str().unwrap(), low.to_str().unwrap());
+    let o = daq(&["--native", m, "--backend", "sim", "--steps", STEPS, "--fast", "--u-max", "2", "--out", l]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j = timing_json(&low);
+    assert_eq!((&j["safety"]["u_max"], &j["safety"]["stuck_u"]), (&2.0.into(), &1.0.into()));
 }
 
 #[test]
@@ -309,7 +320,10 @@ fn usage_errors_exit_2() {
         (vec!["--native", m, "--steps", "0.25@0", "--max-stale", "0", "--out", o], "expected 1 to 100 periods"),
         (vec!["--native", m, "--steps", "0.25@0", "--max-stale", "101", "--out", o], "at most 1 s"),
         (vec!["--native", m, "--steps", "0.25@0", "--max-late", "0", "--out", o], "--max-late"),
-        (vec!["--native", m, "--steps", "0.25@0", "--u-max", "2", "--out", o], "--stuck-u 2.5 V is above --u-max 2 V"),
+        (
+            vec!["--native", m, "--steps", "0.25@0", "--u-max", "2", "--stuck-u", "2.5", "--out", o],
+            "--stuck-u 2.5 V is above --u-max 2 V",
+        ),
         (vec!["--native", m, "--steps", "0.25@0", "--max-late", "NaN", "--out", o], "--max-late"),
         (vec!["--native", m, "--steps", "0.25@0", "--out", dir.path().to_str().unwrap()], "is a directory"),
     ] {

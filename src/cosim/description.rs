@@ -91,7 +91,10 @@ impl Variable {
         }
         match self.causality {
             Causality::Input => None,
-            Causality::CalculatedParameter => Some("a calculatedParameter, computed by the FMU"),
+            Causality::CalculatedParameter => match self.initial.unwrap_or(Initial::Calculated) {
+                Initial::Approx => None, // a start guess for the FMU's own iteration
+                _ => Some("a calculatedParameter, computed by the FMU"),
+            },
             Causality::Independent => Some("the independent variable (time)"),
             Causality::Parameter => None,
             Causality::Output | Causality::Local => match self.initial.unwrap_or(Initial::Calculated) {
@@ -357,6 +360,7 @@ mod tests {
             var(Input, Continuous, None),
             var(Output, Discrete, Some(Initial::Exact)),
             var(Local, Continuous, Some(Initial::Approx)),
+            var(CalculatedParameter, Fixed, Some(Initial::Approx)),
         ];
         for v in &settable {
             assert_eq!(v.never_settable(), None, "{:?} {:?} {:?}", v.causality, v.variability, v.initial);
@@ -366,6 +370,7 @@ mod tests {
             (var(Output, Continuous, Some(Initial::Calculated)), "an output"),
             (var(Local, Discrete, None), "a local variable"),
             (var(CalculatedParameter, Fixed, None), "calculatedParameter"),
+            (var(CalculatedParameter, Tunable, Some(Initial::Calculated)), "calculatedParameter"),
             (var(Independent, Continuous, None), "independent"),
             (var(Output, Constant, None), "a constant"),
         ];

@@ -443,7 +443,13 @@ impl Instance {
         };
         let st = self.state_ptr(id, "fmi2SetFMUstate")?;
         let s = unsafe { f(self.comp, st) };
-        self.check("fmi2SetFMUstate", s)
+        self.check("fmi2SetFMUstate", s)?;
+        // FMI 2.0's way back from fmi2Error: the instance is where the state was saved, which
+        // this importer does only while stepping.
+        if self.phase == Phase::Failed {
+            self.phase = Phase::Stepping;
+        }
+        Ok(())
     }
 
     /// Serializes a saved state to bytes (`fmi2SerializedFMUstateSize` + `fmi2SerializeFMUstate`).

@@ -58,11 +58,13 @@ impl FmuController {
         let vr_in = [var(&inst, "r", Causality::Input)?, var(&inst, "y", Causality::Input)?];
         let vr_out = [var(&inst, "u", Causality::Output)?];
         inst.initialize(0.0, None).map_err(|e| err(e.during_setup()))?;
+        // The FMU's period: its parameter Ts, else its DefaultExperiment stepSize, else the one
+        // the user gives (nothing in the FMU says otherwise).
         let ts = match inst.variable("Ts") {
             Ok(_) => inst.get_real_by_name("Ts").map_err(err)?,
-            Err(_) => fmu.info().default_experiment.step_size.ok_or_else(|| {
+            Err(_) => fmu.info().default_experiment.step_size.or(period).ok_or_else(|| {
                 DaqError::Input(format!(
-                    "{}: no parameter Ts and no DefaultExperiment stepSize: give --period",
+                    "{}: no parameter Ts and no DefaultExperiment stepSize: give --period, the controller's sample period",
                     path.display()
                 ))
             })?,

@@ -102,6 +102,8 @@ pub struct RunReport {
     pub safety: SafetyConfig,
     /// Real time: the host's lateness limit in s (null as fast as possible, where none applies).
     pub max_late_s: Option<f64>,
+    /// The recording could not be written completely (null: it is): the CSV misses rows.
+    pub recording_error: Option<String>,
 }
 
 /// Run the loop. `log` receives the one-line messages (fault, first malformed frame); `stop` is
@@ -133,11 +135,12 @@ pub fn run(
     }
 }
 
-/// Leave the valve at null whatever happened (sent three times: UDP may drop one).
+/// Leave the valve at null whatever happened (sent three times: UDP may drop one; a send that
+/// panics does not stop the next).
 fn send_final(backend: &mut dyn Backend, seq: u32, ack: u32) {
     let fin = Command { seq, ack, status: cmd::FINAL, u: 0.0 };
     for _ in 0..3 {
-        let _ = backend.send(&fin);
+        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| backend.send(&fin)));
     }
 }
 
@@ -184,6 +187,7 @@ fn run_loop(
     let mut pacer = Pacer::new(ts, cfg.realtime);
     pacer.restart();
     let mut last_send = Instant::now();
+    let mut recording_error: Option<String> = None;
 
     let raise = |fault: &mut Option<FaultEvent>, k: u64, f: Fault, log: &mut dyn FnMut(&str)| {
         if fault.is_some() {
@@ -285,8 +289,8 @@ fn run_loop(
         }
         let c =
             Command { seq: (k + 1) as u32, ack: newest_seq, status: if fault.is_none() { cmd::ENABLE } else { 0 }, u };
+        last.set((c.seq, c.ack)); // before the send: a panic inside it may follow the datagram
         let sent = backend.send(&c);
-        last.set((c.seq, c.ack));
         last_send = Instant::now();
         if let Err(e) = sent {
             raise(&mut fault, k, Fault::Backend(e.to_string()), log);
@@ -299,6 +303,7 @@ fn run_loop(
         if let Some(rec) = rec.as_deref_mut() {
             if let Err(e) = rec.row(t, r, u, shown_y, &status) {
                 raise(&mut fault, k, Fault::Recording(e.to_string()), log);
+                recording_error.get_or_insert(e.to_string());
             }
         }
         ticks_run = k + 1;
@@ -323,9 +328,10 @@ fn run_loop(
         if let Err(e) = rec.flush() {
             let f = Fault::Recording(e.to_string());
             match fault {
-                None => raise(&mut fault, ticks_run.saturating_sub(1), f, log),
+                None => raise(&mut fault, ticks_run.saturating_sub(1), f.clone(), log),
                 Some(_) => log(&format!("also: {f}")),
             }
+            recording_error.get_or_insert(e.to_string());
         }
     }
     Ok(RunReport {
@@ -342,5 +348,6 @@ fn run_loop(
         timing: stats.report(ts, cfg.realtime),
         safety: cfg.safety,
         max_late_s: cfg.realtime.then_some(cfg.max_late.as_secs_f64()),
+        recording_error,
     })
 }

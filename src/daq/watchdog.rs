@@ -114,7 +114,7 @@ pub enum Fault {
     Controller(String),
     /// The I/O backend failed.
     Backend(String),
-    /// The recording could not be written (a full disk): the run stops rather than go on unrecorded.
+    /// The recording could not be written (a full disk): the valve goes to null as for any fault.
     Recording(String),
     /// The host started a tick this late (s): it cannot keep time.
     Overrun { late_s: f64 },

@@ -145,9 +145,9 @@ pub struct Args {
     #[arg(long, default_value_t = 0.5)]
     pub stuck_time: f64,
 
-    /// Stuck-sensor command threshold |u| in V.
-    #[arg(long, default_value_t = 2.5)]
-    pub stuck_u: f64,
+    /// Stuck-sensor command threshold |u| in V, at most --u-max (default: half of --u-max, 2.5 V).
+    #[arg(long)]
+    pub stuck_u: Option<f64>,
 
     /// Print the run report as JSON on standard output.
     #[arg(long)]
@@ -312,18 +312,18 @@ pub fn run(args: Args) -> CliResult {
     if !(args.u_max.is_finite() && args.u_max > 0.0) {
         return Err(CliError::input(anyhow!("--u-max must be positive (got {})", args.u_max)));
     }
-    for (name, v) in [("--stuck-time", args.stuck_time), ("--stuck-u", args.stuck_u)] {
+    let stuck_u = args.stuck_u.unwrap_or(0.5 * args.u_max);
+    for (name, v) in [("--stuck-time", args.stuck_time), ("--stuck-u", stuck_u)] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(CliError::input(anyhow!(
                 "{name} must be a number ≥ 0 (got {v}; --stuck-time 0 switches the check off)"
             )));
         }
     }
-    if args.stuck_time > 0.0 && args.stuck_u > args.u_max {
+    if args.stuck_time > 0.0 && stuck_u > args.u_max {
         return Err(CliError::input(anyhow!(
-            "--stuck-u {} V is above --u-max {} V: the command never reaches it, so the stuck-sensor check could \
-             never fire; give --stuck-u at most {} (or --stuck-time 0 to switch the check off)",
-            args.stuck_u,
+            "--stuck-u {stuck_u} V is above --u-max {} V: the command never reaches it, so the stuck-sensor check \
+             could never fire; give --stuck-u at most {} (or --stuck-time 0 to switch the check off)",
             args.u_max,
             args.u_max
         )));
@@ -377,7 +377,7 @@ pub fn run(args: Args) -> CliResult {
         u_max: args.u_max,
         slew,
         stuck_time: args.stuck_time,
-        stuck_u: args.stuck_u,
+        stuck_u,
         max_stale_periods: args.max_stale,
         ..SafetyConfig::default()
     };
