@@ -44,6 +44,21 @@ fn refused(csv: &Path, needle: &str) {
     assert!(!out.exists(), "no model written for a refused recording");
 }
 
+/// `epa identify --recording csv --out out EXTRA…`.
+fn identify_with(csv: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["identify", "--recording", csv.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    epa(&args)
+}
+
+/// A setting refused as the flag's fault (exit 2, `needle`, no blame on the recording, no output).
+fn assert_setting_refused(o: &Output, csv: &Path, out: &Path, needle: &str) {
+    assert_eq!(o.status.code(), Some(2), "{needle}: {}", stderr(o));
+    assert!(stderr(o).contains(needle), "{}", stderr(o));
+    assert!(!stderr(o).contains(csv.to_str().unwrap()), "a setting is not the recording's fault: {}", stderr(o));
+    assert!(!out.exists());
+}
+
 #[test]
 fn bad_recordings_exit_2_with_a_clear_message() {
     let dir = tempfile::tempdir().unwrap();
@@ -98,19 +113,8 @@ fn identify_writes_a_model_that_simulate_reproduces() {
     let dir = tempfile::tempdir().unwrap();
     let (csv, _) = good_csv(dir.path());
     let model = dir.path().join("model.json");
-    let o = epa(&[
-        "identify",
-        "--recording",
-        csv.to_str().unwrap(),
-        "--out",
-        model.to_str().unwrap(),
-        "--seed",
-        "4",
-        "--na",
-        "2",
-        "--nb",
-        "2",
-    ]);
+    let orders = ["--seed", "4", "--na", "2", "--nb", "2"];
+    let o = identify_with(&csv, &model, &orders);
     let text = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     for needle in ["b_l =", "b_r =", "a = [", "one-step", "50-step", "free run", "held-out tail"] {
@@ -148,20 +152,7 @@ fn identify_writes_a_model_that_simulate_reproduces() {
 
     // Same seed, same model.
     let again = dir.path().join("again.json");
-    let o = epa(&[
-        "identify",
-        "--recording",
-        csv.to_str().unwrap(),
-        "--out",
-        again.to_str().unwrap(),
-        "--seed",
-        "4",
-        "--na",
-        "2",
-        "--nb",
-        "2",
-        "--json",
-    ]);
+    let o = identify_with(&csv, &again, &[&orders[..], &["--json"]].concat());
     assert_eq!(o.status.code(), Some(0));
     assert_eq!(std::fs::read_to_string(&again).unwrap(), std::fs::read_to_string(&model).unwrap());
     assert!(ModelFile::from_json(&String::from_utf8_lossy(&o.stdout)).is_ok(), "--json prints the model");
@@ -175,9 +166,7 @@ fn identify_integrator_writes_a_model_with_a_root_at_one() {
     let (csv, _) = good_csv(dir.path());
     let a_at_1 = |extra: &[&str]| {
         let model = dir.path().join("m.json");
-        let mut args = vec!["identify", "--recording", csv.to_str().unwrap(), "--out", model.to_str().unwrap()];
-        args.extend_from_slice(extra);
-        let o = epa(&args);
+        let o = identify_with(&csv, &model, extra);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         let text = String::from_utf8_lossy(&o.stdout).into_owned();
         (1.0 + ModelFile::load(&model).unwrap().arx.a.iter().sum::<f64>(), text)
@@ -291,9 +280,7 @@ fn pso_coefficients_are_settable_and_checked() {
     let (csv, _) = good_csv(dir.path());
     let run = |name: &str, extra: &[&str]| {
         let out = dir.path().join(name);
-        let mut args = vec!["identify", "--recording", csv.to_str().unwrap(), "--out", out.to_str().unwrap()];
-        args.extend_from_slice(extra);
-        (epa(&args), out)
+        (identify_with(&csv, &out, extra), out)
     };
     let (o, default) = run("default.json", &[]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
@@ -305,10 +292,7 @@ fn pso_coefficients_are_settable_and_checked() {
     assert_ne!(std::fs::read(&other).unwrap(), std::fs::read(&default).unwrap(), "the coefficients reach the swarm");
     for (flag, name) in [("--inertia", "inertia w"), ("--c1", "c1"), ("--c2", "c2")] {
         let (o, out) = run("bad.json", &[flag, "-1"]);
-        assert_eq!(o.status.code(), Some(2), "{flag}: {}", stderr(&o));
-        assert!(stderr(&o).contains(&format!("PSO {name} must be finite and ≥ 0")), "{flag}: {}", stderr(&o));
-        assert!(!stderr(&o).contains(csv.to_str().unwrap()), "a setting is not the recording's fault: {}", stderr(&o));
-        assert!(!out.exists());
+        assert_setting_refused(&o, &csv, &out, &format!("PSO {name} must be finite and ≥ 0"));
     }
 }
 
@@ -320,9 +304,7 @@ fn identify_lambda_is_settable_and_checked() {
     let (csv, _) = good_csv(dir.path());
     let run = |name: &str, extra: &[&str]| {
         let out = dir.path().join(name);
-        let mut args = vec!["identify", "--recording", csv.to_str().unwrap(), "--out", out.to_str().unwrap()];
-        args.extend_from_slice(extra);
-        (epa(&args), out)
+        (identify_with(&csv, &out, extra), out)
     };
     let (o, plain) = run("plain.json", &[]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
@@ -334,9 +316,6 @@ fn identify_lambda_is_settable_and_checked() {
     assert_ne!(p.arx.b, f.arx.b, "λ reaches the ARX");
     for bad in ["0", "1.01", "NaN"] {
         let (o, out) = run("bad.json", &["--lambda", bad]);
-        assert_eq!(o.status.code(), Some(2), "--lambda {bad}: {}", stderr(&o));
-        assert!(stderr(&o).contains("forgetting factor λ must be in (0, 1]"), "{}", stderr(&o));
-        assert!(!stderr(&o).contains(csv.to_str().unwrap()), "a setting is not the recording's fault: {}", stderr(&o));
-        assert!(!out.exists());
+        assert_setting_refused(&o, &csv, &out, "forgetting factor λ must be in (0, 1]");
     }
 }
