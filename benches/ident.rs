@@ -67,7 +67,9 @@ fn main() {
     rig.set_position(hold.y_ref).expect("rig position");
     let n = (60.0 / rig_cfg.ts).round() as usize;
     let rec = record_closed_loop(&mut rig, &Excitation::rich(1).samples(n, rig_cfg.ts).unwrap(), &hold);
-    case("virtual rig, default orders (3, 1, 1)", &rec, IdentConfig::default(), &dir, py.as_deref());
+    // The peer fits A freely, so Rust does too here (the default holds A(1) at 0: one column fewer).
+    let free = IdentConfig { integrator: false, ..IdentConfig::default() };
+    case("virtual rig, default orders (3, 1, 1), free A", &rec, free, &dir, py.as_deref());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="EpaController" guid="{e02349a3-2fb1-30cb-99c8-a4acff5d92fa}" description="2-DOF pole-placement controller (RST) with dead-zone compensation (PP, NGIDZ, FFIDZ) for an electro-pneumatic positioning axis" version="0.1.0" generationTool="epa 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="EpaController" guid="{f82fa5a9-6b55-b217-28df-0f0f7b59691e}" description="2-DOF pole-placement controller (RST) with dead-zone compensation (PP, NGIDZ, FFIDZ) for an electro-pneumatic positioning axis" version="0.1.0" generationTool="epa 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="EpaController" canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -58,15 +58,15 @@
     </ScalarVariable>
     <!-- 4 -->
     <ScalarVariable name="a[1]" valueReference="10" description="ARX denominator coefficient a_1: A(q) = 1 + a_1 q^-1 + ... + a_na q^-na (MATLAB arx convention); 0 beyond the order" causality="parameter" variability="fixed" initial="exact">
-      <Real start="-2.509267044968884"/>
+      <Real start="-2.5088133094910043"/>
     </ScalarVariable>
     <!-- 5 -->
     <ScalarVariable name="a[2]" valueReference="11" description="ARX denominator coefficient a_2: A(q) = 1 + a_1 q^-1 + ... + a_na q^-na (MATLAB arx convention); 0 beyond the order" causality="parameter" variability="fixed" initial="exact">
-      <Real start="2.062104622800383"/>
+      <Real start="2.0610489819736686"/>
     </ScalarVariable>
     <!-- 6 -->
     <ScalarVariable name="a[3]" valueReference="12" description="ARX denominator coefficient a_3: A(q) = 1 + a_1 q^-1 + ... + a_na q^-na (MATLAB arx convention); 0 beyond the order" causality="parameter" variability="fixed" initial="exact">
-      <Real start="-0.5528599439193602"/>
+      <Real start="-0.5522356724826643"/>
     </ScalarVariable>
     <!-- 7 -->
     <ScalarVariable name="a[4]" valueReference="13" description="ARX denominator coefficient a_4: A(q) = 1 + a_1 q^-1 + ... + a_na q^-na (MATLAB arx convention); 0 beyond the order" causality="parameter" variability="fixed" initial="exact">
@@ -74,7 +74,7 @@
     </ScalarVariable>
     <!-- 8 -->
     <ScalarVariable name="b[1]" valueReference="20" description="ARX numerator coefficient b_1: B(q) = b_1 + b_2 q^-1 + ..., acting on the dead-zone output u_d(t - nk); 0 beyond the order" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m/V" start="6.828036048114262e-5"/>
+      <Real unit="m/V" start="6.799228098537637e-5"/>
     </ScalarVariable>
     <!-- 9 -->
     <ScalarVariable name="b[2]" valueReference="21" description="ARX numerator coefficient b_2: B(q) = b_1 + b_2 q^-1 + ..., acting on the dead-zone output u_d(t - nk); 0 beyond the order" causality="parameter" variability="fixed" initial="exact">
@@ -94,19 +94,19 @@
     </ScalarVariable>
     <!-- 13 -->
     <ScalarVariable name="deadzone.b_l" valueReference="31" description="Dead-zone left break point (&lt;= 0): u_d = m_l (u - b_l) for u &lt; b_l" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="V" max="0.0" start="-0.9036933073767736"/>
+      <Real unit="V" max="0.0" start="-0.9216208605356472"/>
     </ScalarVariable>
     <!-- 14 -->
     <ScalarVariable name="deadzone.b_r" valueReference="32" description="Dead-zone right break point (&gt;= 0): u_d = m_r (u - b_r) for u &gt; b_r" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="V" min="0.0" start="0.9357085895752203"/>
+      <Real unit="V" min="0.0" start="0.9261454621031981"/>
     </ScalarVariable>
     <!-- 15 -->
     <ScalarVariable name="deadzone.m_l" valueReference="33" description="Dead-zone left slope (&gt; 0; normalisation (m_l + m_r)/2 = 1, gain in B)" causality="parameter" variability="fixed" initial="exact">
-      <Real min="0.0" start="0.820140703938985"/>
+      <Real min="0.0" start="0.8203779090298483"/>
     </ScalarVariable>
     <!-- 16 -->
     <ScalarVariable name="deadzone.m_r" valueReference="34" description="Dead-zone right slope (&gt; 0; normalisation (m_l + m_r)/2 = 1, gain in B)" causality="parameter" variability="fixed" initial="exact">
-      <Real min="0.0" start="1.179859296061015"/>
+      <Real min="0.0" start="1.1796220909701516"/>
     </ScalarVariable>
     <!-- 17 -->
     <ScalarVariable name="Ts" valueReference="36" description="Sample period; fmi2DoStep accepts Ts or a whole multiple of it" causality="parameter" variability="fixed" initial="exact">
@@ -122,11 +122,11 @@
     </ScalarVariable>
     <!-- 20 -->
     <ScalarVariable name="poles.wn" valueReference="42" description="Natural frequency of the dominant pole pair (mapped by z = exp(s Ts)); other poles at the origin" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad/s" min="0.0" start="9.5"/>
+      <Real unit="rad/s" min="0.0" start="9.0"/>
     </ScalarVariable>
     <!-- 21 -->
     <ScalarVariable name="lc" valueReference="43" description="FFIDZ feed-forward weight, 0 &lt; lc &lt;= 1 (limits chattering)" causality="parameter" variability="fixed" initial="exact">
-      <Real min="0.0" max="1.0" start="0.5"/>
+      <Real min="0.0" max="1.0" start="0.6"/>
     </ScalarVariable>
     <!-- 22 -->
     <ScalarVariable name="e_se" valueReference="44" description="FFIDZ steady-state band: the feed-forward acts while |r - y| &lt;= e_se" causality="parameter" variability="fixed" initial="exact">

@@ -1,5 +1,5 @@
 //! `epa … | head`: a reader that closes the pipe early must not make the CLI panic; and the
-//! experiment's one switch of the identification, `--integrator`, reaches the model it writes.
+//! experiment's one switch of the identification, `--free-arx`, reaches the model it writes.
 
 use std::io::Read;
 use std::process::{Command, Stdio};
@@ -26,7 +26,7 @@ fn a_closed_stdout_ends_the_cli_without_a_panic() {
 }
 
 #[test]
-fn experiment_integrator_writes_a_model_with_a_root_at_one() {
+fn experiment_writes_an_integrator_unless_told_free_arx() {
     let dir = tempfile::tempdir().unwrap();
     let a_at_1 = |extra: &[&str]| {
         let out = dir.path().join(extra.join("_"));
@@ -38,7 +38,7 @@ fn experiment_integrator_writes_a_model_with_a_root_at_one() {
         let said = m.source.unwrap_or_default().contains("A(1) = 0 (an integrator)");
         (1.0 + m.arx.a.iter().sum::<f64>(), said)
     };
-    let (free, fixed) = (a_at_1(&[]), a_at_1(&["--integrator"]));
-    assert!(free.0.abs() > 1e-6 && fixed.0.abs() < 1e-12, "A(1): free {free:?}, --integrator {fixed:?}");
+    let (free, fixed) = (a_at_1(&["--free-arx"]), a_at_1(&[]));
+    assert!(free.0.abs() > 1e-6 && fixed.0.abs() < 1e-12, "A(1): --free-arx {free:?}, default {fixed:?}");
     assert!(!free.1 && fixed.1, "model.json's source says whether A(1) was held at 0");
 }

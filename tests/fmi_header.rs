@@ -202,7 +202,9 @@ fn a_c_host_runs_the_plant_and_receives_the_reasons() {
     assert!(out.status.success(), "gcc: {}", String::from_utf8_lossy(&out.stderr));
 
     let guid = epa::fmus::MODELS.iter().find(|m| m.info().identifier == "EpaPlant").unwrap().guid();
-    let run = Command::new(&exe).arg(&guid).output().unwrap();
+    // cargo test puts target/<profile>/ on LD_LIBRARY_PATH, which outranks the host's RUNPATH: a
+    // stale release libepa.so there would answer with another model's GUID.
+    let run = Command::new(&exe).arg(&guid).env_remove("LD_LIBRARY_PATH").output().unwrap();
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(run.status.success(), "host exited with {:?}\n{stdout}", run.status.code());
     assert!(

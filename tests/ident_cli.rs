@@ -113,7 +113,8 @@ fn identify_writes_a_model_that_simulate_reproduces() {
     let dir = tempfile::tempdir().unwrap();
     let (csv, _) = good_csv(dir.path());
     let model = dir.path().join("model.json");
-    let orders = ["--seed", "4", "--na", "2", "--nb", "2"];
+    // The truth's A(1) = 5e-4 is not an integrator: fit A freely.
+    let orders = ["--seed", "4", "--na", "2", "--nb", "2", "--free-arx"];
     let o = identify_with(&csv, &model, &orders);
     let text = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
@@ -158,10 +159,10 @@ fn identify_writes_a_model_that_simulate_reproduces() {
     assert!(ModelFile::from_json(&String::from_utf8_lossy(&o.stdout)).is_ok(), "--json prints the model");
 }
 
-/// `--integrator` reaches the identification: the written model has A(1) = 0 (a free fit of this
-/// truth, A(1) = 5e-4, does not), and the text says there is no operating point.
+/// By default the written model has A(1) = 0 and the text says there is no operating point;
+/// `--free-arx` reaches the identification: a free fit of this truth (A(1) = 5e-4) does not.
 #[test]
-fn identify_integrator_writes_a_model_with_a_root_at_one() {
+fn identify_writes_an_integrator_unless_told_free_arx() {
     let dir = tempfile::tempdir().unwrap();
     let (csv, _) = good_csv(dir.path());
     let a_at_1 = |extra: &[&str]| {
@@ -171,10 +172,10 @@ fn identify_integrator_writes_a_model_with_a_root_at_one() {
         let text = String::from_utf8_lossy(&o.stdout).into_owned();
         (1.0 + ModelFile::load(&model).unwrap().arx.a.iter().sum::<f64>(), text)
     };
-    let (free, text) = a_at_1(&["--na", "2", "--nb", "2"]);
+    let (free, text) = a_at_1(&["--na", "2", "--nb", "2", "--free-arx"]);
     assert!(free.abs() > 1e-4 && text.contains("about the operating point y0"), "A(1) = {free:e}\n{text}");
-    let (fixed, text) = a_at_1(&["--na", "2", "--nb", "2", "--integrator"]);
-    assert!(fixed.abs() < 1e-12 && text.contains("an integrator (--integrator)"), "A(1) = {fixed:e}\n{text}");
+    let (fixed, text) = a_at_1(&["--na", "2", "--nb", "2"]);
+    assert!(fixed.abs() < 1e-12 && text.contains("an integrator (without --free-arx)"), "A(1) = {fixed:e}\n{text}");
 }
 
 fn read_time_y(p: &Path) -> (Vec<f64>, Vec<f64>) {

@@ -45,7 +45,10 @@ fn identifies_the_virtual_rig() {
 /// rig the linear loop rests where H·r = G(1)·y: off target by (H/G(1) − 1)·r, about −3 mm per metre
 /// of absolute position. Measured under NGIDZ at two holds, each approached from below (the dead
 /// band's share of the error is then the same at both): their difference must be the analytic
-/// (H/G(1) − 1)·Δr for the free fit, and nothing for the identified integrator (`--integrator`).
+/// (H/G(1) − 1)·Δr for the free fit, and nothing for the identified integrator (the default).
+/// The poles are fixed at (ζ, ωn) = (2, 9.5), where this was measured: the dead band's share is
+/// then equal at both holds to 0.2 mm. At the default ωn = 9 it differs by 0.4 mm (the integrator
+/// shifts −0.39 mm), too close to the free fit's 1 mm to tell the two apart reliably.
 #[test]
 fn an_identified_integrator_settles_on_target_at_any_position() {
     use epa::control::{closed_loop, Controller, ControllerSpec, Mode};
@@ -63,7 +66,8 @@ fn an_identified_integrator_settles_on_target_at_any_position() {
     let mut shifts = Vec::new();
     for integrator in [false, true] {
         let id = identify(&rec, &IdentConfig { integrator, ..IdentConfig::default() }).unwrap();
-        let spec = ControllerSpec { mode: Mode::Ngidz, ..ControllerSpec::default() };
+        let poles = epa::control::PoleSpec { zeta: 2.0, wn: 9.5 };
+        let spec = ControllerSpec { mode: Mode::Ngidz, poles, ..ControllerSpec::default() };
         let mut ctrl = Controller::new(&id.model, &spec, cfg.ts).unwrap();
         let d = ctrl.design().clone();
         let bias = d.h / d.static_feedback_gain() - 1.0;

@@ -46,7 +46,7 @@
 //! command.
 //!
 //! # Defaults ([`ControllerSpec::default`])
-//! FFIDZ, ζ = 2, ωn = 9.5 rad/s, lc = 0.5, e_se = 25 mm, u_max = 5 V: see the constants
+//! FFIDZ, ζ = 2, ωn = 9 rad/s, lc = 0.6, e_se = 25 mm, u_max = 5 V: see the constants
 //! [`DEFAULT_ZETA`], [`DEFAULT_WN`], [`DEFAULT_LC`], [`DEFAULT_E_SE`] for the reasons.
 
 mod closed_loop;

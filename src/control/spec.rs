@@ -114,16 +114,21 @@ pub const DEFAULT_ZETA: f64 = 2.0;
 /// rig's 100 mm step rises in ≈ 0.9 s. Faster designs (ωn ≥ 16) raise the loop gain so much that
 /// plain PP already stalls within ≈ 0.2 mm of the target, and the three controllers' steady-state
 /// errors drown in the sensor noise; at ωn ≈ 10 the dead-zone matters as on the paper's rig.
-/// (ζ, ωn, lc, e_se) = (2, 9.5, 0.5, 25 mm) came from a grid around the earlier (2, 10, 0.6, 30 mm)
-/// scored on seeds 1–4 against every paper finding the tests check, including the load trend
-/// (`examples/load_trend.rs`), and were then checked on seeds 5–40: every finding holds on 32 of
-/// those 36, the error ordering on all. README, "Against the paper".
-pub const DEFAULT_WN: f64 = 9.5;
+/// (ζ, ωn, lc, e_se) = (2, 9, 0.6, 25 mm) were chosen for the identified integrator (A(1) = 0, the
+/// identification's default) on a grid of ωn 8–11, ζ 1.5–2.5, lc 0.5–1 and e_se 5–40 mm, scored on
+/// seeds 1–16 against every paper finding the tests check, the error ordering first
+/// (`examples/load_trend.rs`): 16 of 16 with the ordering, 13 with every finding. On seeds 17–40,
+/// run after the choice, the ordering holds on 24 of 24 and every finding on 18; most misses are a
+/// 25 mm step at 23.5 kg still hunting at the end of its 3 s run. With lc = 0.5, the choice for
+/// the free fit, the ordering fails on 5 of 40 seeds: without the free fit's bias NGIDZ rests
+/// closer, and FFIDZ needs a firmer push to beat it. README, "Against the paper".
+pub const DEFAULT_WN: f64 = 9.0;
 /// Default FFIDZ chattering limiter: in the band FFIDZ leaves a residual dead band of
 /// (b − lc·b̂)/(1 + lc/m) in u_pp (b̂ = the model's break point). The identified b̂ includes
-/// breakaway friction and exceeds the spool's own overlap; lc = 0.5 keeps lc·b̂ inside the spool
-/// band, so the feed-forward alone never opens the valve (lc = 0.8–1 hunts around the target).
-pub const DEFAULT_LC: f64 = 0.5;
+/// breakaway friction and exceeds the spool's own overlap; lc = 0.6 keeps lc·b̂ (≈ 0.55 V) inside the
+/// spool band (−1.0 to 0.8 V), so the feed-forward alone never opens the valve (lc = 0.8–1 hunts
+/// around the target).
+pub const DEFAULT_LC: f64 = 0.6;
 /// Default FFIDZ band on |r − y| (m). It must exceed the error at which plain PP stalls in the dead
 /// band, max(b_r, −b_l)·F(1)/G(1) (a few mm with the default poles), or FFIDZ never engages; 25 mm
 /// covers it with margin and keeps the switch off during most of a 100 mm or larger step.

@@ -57,9 +57,9 @@ mod tests {
         let (m, ts) = default_model();
         m.validate().unwrap();
         assert_eq!(ts, 0.01, "DESIGN.md §2: Ts defaults to 0.01 s");
-        // The near-integrator the rig is: A has a root at z ≈ 1.
+        // The integrator the rig is: identified with A(1) held at 0, a root of A at z = 1.
         let a_at_1 = 1.0 + m.arx.a.iter().sum::<f64>();
-        assert!(a_at_1.abs() < 1e-3, "A(1) = {a_at_1}");
+        assert!(a_at_1.abs() < 1e-12, "A(1) = {a_at_1}");
         // FMI Library-based hosts ignore enumerations: the default must be the mode users want.
         assert_eq!(default_spec().mode, Mode::Ffidz);
         // The plant FMU starts from y = 0 unless its parameter y0 is set.

@@ -15,7 +15,8 @@
 //!
 //! Orders default to na = 3, nb = 1, nk = 1. The linearised valve–cylinder is an integrator in
 //! series with the pneumatic spring–mass resonance (chamber air stiffness against the moving mass):
-//! three poles, one at z ≈ 1, and no finite zeros. One B coefficient is enough (the ZOH sampling
+//! three poles, one at z = 1 (held there by default: [`IdentConfig::integrator`]), and no finite
+//! zeros. One B coefficient is enough (the ZOH sampling
 //! zeros are small at Ts = 10 ms, and a fitted second coefficient tends to put a zero outside the
 //! unit circle, which pole placement can only work around); nk = 1 because the sampled plant has no
 //! direct feedthrough and the spool lag (~4 ms) is below Ts. On the virtual rig at 8.2 kg this gives
@@ -23,7 +24,7 @@
 //!
 //! The ARX acts on deviations from `y0 = y[0]` of the recording (see [`crate::model::Hammerstein`]),
 //! so `Hammerstein::predict` on the same recording reproduces the figures reported here. With
-//! [`IdentConfig::integrator`] A(1) = 0 and y0 drops out.
+//! [`IdentConfig::integrator`] (the default) A(1) = 0 and y0 drops out.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -108,10 +109,11 @@ pub struct IdentConfig {
     /// that changed during the recording is identified as it ended. The dead-zone search stays
     /// unweighted; the reference the RLS is checked against is least squares with the same weights.
     pub rls_lambda: f64,
-    /// Identify an integrator, A(1) = 0: the cylinder's position integrates its velocity. The
-    /// default `false` fits A freely about the first sample `y[0]`, as MATLAB's `arx` and the paper
-    /// do; its small A(1) ≠ 0 makes H ≠ G(1), so on the rig the loop settles off target by about
-    /// A(1)F(1)/T(1) of the absolute position (see [`super::separable`]).
+    /// Identify an integrator, A(1) = 0: the cylinder's position integrates its velocity (the
+    /// default). `false` fits A freely about the first sample `y[0]`, as MATLAB's `arx` and the
+    /// paper do; on a cylinder its small A(1) ≠ 0 makes H ≠ G(1), so the loop settles off target by
+    /// about A(1)F(1)/T(1) of the absolute position (see [`super::separable`]). Use it for a plant
+    /// with a spring (a return spring, a load on a lever), whose A(1) is really not 0.
     pub integrator: bool,
 }
 
@@ -132,7 +134,7 @@ impl Default for IdentConfig {
             end_stops: Some(EndStops::default()),
             rls_delta: 1e8,
             rls_lambda: 1.0,
-            integrator: false,
+            integrator: true,
         }
     }
 }

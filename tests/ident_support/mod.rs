@@ -23,9 +23,10 @@ pub fn truth() -> Hammerstein {
     .unwrap()
 }
 
-/// Identification settings with the truth's orders (na = 2, nb = 2, nk = 1), defaults otherwise.
+/// Identification settings with the truth's orders (na = 2, nb = 2, nk = 1) and a free A (the
+/// truth's A(1) = 5e-4 is not an integrator), defaults otherwise.
 pub fn truth_orders() -> IdentConfig {
-    IdentConfig { na: 2, nb: 2, nk: 1, ..IdentConfig::default() }
+    IdentConfig { na: 2, nb: 2, nk: 1, integrator: false, ..IdentConfig::default() }
 }
 
 /// ARX difference equation with white equation error: A(q)(y − y0) = B(q) u_d(t − nk) + e(t).

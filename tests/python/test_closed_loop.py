@@ -99,9 +99,10 @@ def test_dead_band_stall_and_its_compensation(stall_runs, step):
     ng = metrics["NGIDZ"]
     # On its own model, the inverse dead-zone cancels the nonlinearity: the linear design is reached.
     assert ng["sse_mm"] < 0.5, ng
-    # The default design (tuned on the virtual rig, ωn = 9.5 rad/s, ζ = 2) rises as the continuous
-    # two-pole response of those poles, to within a sample (10 ms).
-    want = two_pole_rise(2.0, 9.5)
+    # The default design (tuned on the virtual rig, ωn = 9 rad/s, ζ = 2: DEFAULT_WN and DEFAULT_ZETA
+    # in src/control/spec.rs) rises as the continuous two-pole response of those poles, to within a
+    # sample (10 ms).
+    want = two_pole_rise(2.0, 9.0)
     assert abs(ng["rise_s"] - want) < 0.01 and ng["settling_s"] < 3.0 and ng["overshoot_pct"] < 5.0, (ng, want)
     pp, ff, ffw = metrics["PP"], metrics["FFIDZ"], metrics["FFIDZ-wide"]
     # PP stalls in the dead-zone short of the target.

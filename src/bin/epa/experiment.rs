@@ -23,16 +23,16 @@ pub struct Args {
     /// Print summary.json to stdout instead of the tables.
     #[arg(long)]
     json: bool,
-    /// Identify an integrator, A(1) = 0 (as `epa identify --integrator`), instead of the paper's
-    /// free ARX. The controller defaults were tuned with the free fit (README, "The integrator").
+    /// Fit A freely (as `epa identify --free-arx`, the paper's form) instead of holding A(1) = 0.
+    /// The controller defaults were tuned on the integrator (README, "The integrator").
     #[arg(long)]
-    integrator: bool,
+    free_arx: bool,
 }
 
 pub fn run(args: Args) -> CliResult {
     crate::cli::output_dir(&args.out)?;
     let mut cfg = ExperimentConfig { seed: args.seed, ..ExperimentConfig::default() };
-    cfg.ident.integrator = args.integrator;
+    cfg.ident.integrator = !args.free_arx;
     if let Some(load) = args.load {
         if !(load.is_finite() && load >= 0.0) {
             return Err(CliError::input(anyhow::anyhow!("--load must be a non-negative mass in kg (got {load})")));

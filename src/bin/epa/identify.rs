@@ -65,12 +65,12 @@ pub struct Args {
     /// Keep samples at the end stops (e.g. a recording in other coordinates).
     #[arg(long)]
     no_stop_rejection: bool,
-    /// Identify an integrator: A(1) = 0, one root of A exactly at z = 1 (the cylinder's position
-    /// integrates its velocity). Without it A is fitted freely, as MATLAB's arx and the paper do;
-    /// its small A(1) ≠ 0 makes the designed loop settle about A(1)F(1)/T(1) of the absolute
-    /// position off target on the rig (README, "The integrator").
+    /// Fit A freely, as MATLAB's arx and the paper do, instead of holding A(1) = 0 (one root of A
+    /// exactly at z = 1: the cylinder's position integrates its velocity). For a plant with a
+    /// spring; on a cylinder the free fit's small A(1) ≠ 0 makes the designed loop settle about
+    /// A(1)F(1)/T(1) of the absolute position off target (README, "The integrator").
     #[arg(long)]
-    integrator: bool,
+    free_arx: bool,
     /// Forgetting factor λ of the final RLS pass, in (0, 1]: below 1 the ARX weights the last
     /// ≈ 1/(1 − λ) fitting samples most (a rig that changed during the recording).
     #[arg(long, default_value_t = 1.0)]
@@ -89,7 +89,7 @@ pub fn run(a: Args) -> CliResult {
         nk: a.nk,
         fit_fraction: a.fit_fraction,
         k_step_horizon: a.horizon,
-        integrator: a.integrator,
+        integrator: !a.free_arx,
         rls_lambda: a.lambda,
         ..Default::default()
     };
@@ -139,9 +139,9 @@ pub fn run(a: Args) -> CliResult {
     println!("  a = [{}]", fmt(&m.arx.a));
     println!("  b = [{}]", fmt(&m.arx.b));
     let a_at_1 = 1.0 + m.arx.a.iter().sum::<f64>();
-    if a.integrator {
+    if !a.free_arx {
         println!(
-            "  A(1) = 0 (to {:.0e}): an integrator (--integrator), so no operating point",
+            "  A(1) = 0 (to {:.0e}): an integrator (without --free-arx), so no operating point",
             a_at_1.abs().max(1e-16)
         );
     } else {
