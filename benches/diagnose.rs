@@ -18,7 +18,9 @@ fn main() {
     rig.set_position(0.25).unwrap();
     let ex = Excitation::rich(1).samples(n, cfg.ts).unwrap();
     let ident = record_closed_loop(&mut rig, &ex, &hold);
-    let id = identify(&ident, &IdentConfig { na: 3, nb: 3, ..IdentConfig::default() }).expect("identify");
+    // The proofs' identification (tests/diagnose_support): na = nb = 3, A fitted freely.
+    let id =
+        identify(&ident, &IdentConfig { na: 3, nb: 3, integrator: false, ..IdentConfig::default() }).expect("identify");
     let model = id.model_file("bench");
     let spec = ControllerSpec { poles: PoleSpec { zeta: 1.0, wn: 12.0 }, ..ControllerSpec::default() };
     let mut ctrl = Controller::new(&id.model, &spec, cfg.ts).expect("controller");

@@ -4,9 +4,10 @@
 //!
 //! `cargo run --release --example limit_cycle -- SEED [AUX_POLE [rig_field=json ...]]`: plain rig
 //! fields change the rig of the step runs only (the identification and design stay nominal);
-//! `base.<field>=json` changes the rig everywhere, `spec.<path>=json` the controller spec. README's
-//! figures for the seals-only rig and the earlier design: `-- 1 0 base.viscous_n_s_per_m=100
-//! spec.poles.wn=10 spec.comp.lc=0.6 spec.comp.e_se=0.03`.
+//! `base.<field>=json` changes the rig everywhere, `spec.<path>=json` the controller spec,
+//! `ident.integrator=false` fits A freely. README's figures for the seals-only rig and the earlier
+//! design (measured on the free fit): `-- 1 0 base.viscous_n_s_per_m=100 spec.poles.wn=10
+//! spec.comp.lc=0.6 spec.comp.e_se=0.03 ident.integrator=false`.
 //!
 //! What it showed (README, "Against the paper"): the limit cycle is the linear loop's instability
 //! against dynamics the ARX(3,1,1) misses (ARX(4,2,1)/(5,3,1) of the same recordings put a closed-
@@ -174,7 +175,9 @@ fn main() -> anyhow::Result<()> {
     for kv in args.iter().skip(3) {
         let (k, v) = kv.split_once('=').ok_or_else(|| anyhow::anyhow!("{kv:?}: expected field=value"))?;
         let v: serde_json::Value = serde_json::from_str(v)?;
-        if let Some(f) = k.strip_prefix("base.") {
+        if k == "ident.integrator" {
+            base.ident.integrator = v.as_bool().ok_or_else(|| anyhow::anyhow!("{kv:?}: expected true or false"))?;
+        } else if let Some(f) = k.strip_prefix("base.") {
             rig_json[f] = v;
         } else if let Some(path) = k.strip_prefix("spec.") {
             let slot = path.split('.').try_fold(&mut spec_json, |j, f| j.get_mut(f));

@@ -4,7 +4,9 @@
 //! whether a rig change (e.g. load-proportional guide friction) brings the paper's load trend.
 //!
 //! `cargo run --release --example load_trend -- SEEDS [rig_field=json_value ...]` (SEEDS: N or A-B), e.g.
-//! `-- 4 guide_friction_coeff=0.2 guide_stiction_ratio=1.3 spec.poles.wn=8`. `DUMP=1` writes the 200 mm runs at
+//! `-- 4 guide_friction_coeff=0.2 guide_stiction_ratio=1.3 spec.poles.wn=8`; `ident.integrator=false`
+//! identifies with A free (README's free-fit rows: `-- 5-40 ident.integrator=false spec.poles.wn=9.5
+//! spec.comp.lc=0.5`). `DUMP=1` writes the 200 mm runs at
 //! 3.1 and 23.5 kg to /tmp/load_trend_<load>_<seed>.csv (t,u,y).
 use epa::control::{ControllerSpec, Mode};
 use epa::experiment::trend::spearman;
@@ -25,12 +27,18 @@ fn main() -> anyhow::Result<()> {
         None => 1..=1,
     };
     // Rig fields are merged into the default's JSON, so a typo is refused (deny_unknown_fields).
-    // `spec.<path>=value` (e.g. spec.poles.wn=8) goes into the controller spec the same way.
+    // `spec.<path>=value` (e.g. spec.poles.wn=8) goes into the controller spec the same way, and
+    // `ident.integrator=false` fits A freely (README's free-fit rows).
     let mut rig_json = serde_json::to_value(RigConfig::default())?;
     let mut spec_json = serde_json::to_value(ControllerSpec::default())?;
+    let mut ident = epa::ident::IdentConfig::default();
     for kv in args.iter().skip(2) {
         let (k, v) = kv.split_once('=').ok_or_else(|| anyhow::anyhow!("{kv:?}: expected field=value"))?;
         let v: serde_json::Value = serde_json::from_str(v).map_err(|e| anyhow::anyhow!("{kv:?}: {e}"))?;
+        if k == "ident.integrator" {
+            ident.integrator = v.as_bool().ok_or_else(|| anyhow::anyhow!("{kv:?}: expected true or false"))?;
+            continue;
+        }
         match k.strip_prefix("spec.") {
             Some(path) => {
                 let slot = path.split('.').try_fold(&mut spec_json, |j, f| j.get_mut(f));
@@ -46,7 +54,8 @@ fn main() -> anyhow::Result<()> {
     // 200 mm growing with load (the test's criterion: heaviest > lightest and ρ ≥ 0.6), all.
     let mut totals = [0usize; 6];
     for seed in seeds.clone() {
-        let cfg = ExperimentConfig { seed, rig: rig.clone(), spec, ..ExperimentConfig::default() };
+        let cfg =
+            ExperimentConfig { seed, rig: rig.clone(), spec, ident: ident.clone(), ..ExperimentConfig::default() };
         let res = run(&cfg, &|_, _, _| {})?;
         let sse = |m: Mode| res.comparison.iter().find(|r| r.mode == m).unwrap().metrics.sse_mm;
         let (pp, ng, ff) = (sse(Mode::Pp), sse(Mode::Ngidz), sse(Mode::Ffidz));

@@ -56,7 +56,7 @@ fn the_worked_example_names_the_dead_time_its_model_lacks_and_improves_the_fit()
     // README's worked example exactly: identification and step test both on the default rig with
     // 30 ms of extra delay, which the model (nk = 1) cannot hold, so the loop designed from it
     // hunts; the step test under plain PP (the default design) over random steps. 30 ms fitted on
-    // seed 2 today; 30–33 ms on seeds 1–6, a 0.90–0.91 direction asymmetry second on seeds 3–6
+    // seed 2 today; 30–34 ms on seeds 1–6, a 0.89 direction asymmetry second on seeds 3 and 5
     // (README says why).
     ok(&["rig", "--kind", "ident", "--duration", "60", "--effect", "dead_time=0.03", "--out", &p(d, "id.csv")]);
     ok(&["identify", "--recording", &p(d, "id.csv"), "--out", &p(d, "model.json")]);

@@ -80,9 +80,9 @@ fn spearman_reference_values() {
 ///
 /// It holds on the default rig because its viscous friction (350 N·s/m, seals and load carriage)
 /// damps the air spring at light loads: with 100 N·s/m the fixed loop limit-cycles at 3.1 kg and
-/// the light load comes out slowest (README, "Against the paper"). Seeds 1–4 are the seeds the
-/// rig friction and the design defaults were tuned on, so this test is in-sample;
-/// `findings_hold_on_held_out_seeds` below checks seeds 5–40.
+/// the light load comes out slowest (README, "Against the paper"). Seeds 1–4 are among the seeds
+/// the rig friction (1–4) and the design defaults (1–16) were tuned on, so this test is in-sample;
+/// `findings_hold_on_seeds_5_to_40` below checks seeds 5–40 (17–40 unseen by the tuning).
 #[test]
 fn ffidz_transient_times_grow_with_load_at_the_long_distances() {
     let loads = epa::experiment::paper::LOADS_KG;
@@ -168,7 +168,7 @@ fn findings(res: &ExperimentResult) -> [(&'static str, bool); 4] {
 /// unseen; most misses are a 25 mm step at 23.5 kg still hunting after 3 s). Asserted with a little
 /// room: the ordering on all, every finding on ≥ 25.
 #[test]
-fn findings_hold_on_held_out_seeds() {
+fn findings_hold_on_seeds_5_to_40() {
     let (mut ordering, mut all) = (0, 0);
     let mut misses = vec![];
     for seed in 5..=40 {
@@ -181,8 +181,8 @@ fn findings_hold_on_held_out_seeds() {
         }
     }
     println!("seeds 5–40: ordering {ordering}/36, every finding {all}/36; misses {misses:?}");
-    assert_eq!(ordering, 36, "error ordering broken on held-out seeds: {misses:?}");
-    assert!(all >= 25, "every finding on only {all} of 36 held-out seeds: {misses:?}");
+    assert_eq!(ordering, 36, "error ordering broken on seeds 5–40: {misses:?}");
+    assert!(all >= 25, "every finding on only {all} of seeds 5–40: {misses:?}");
 }
 
 #[test]

@@ -55,22 +55,28 @@ fn degenerate_recordings_are_identified_or_refused_with_a_reason() {
         ("u copied into y", u.clone(), u.clone(), false),
         ("a ramp", vec![3.0; N], (0..N).map(|k| 0.25 + 1e-4 * k as f64).collect(), false),
     ];
-    let cfg = IdentConfig::default();
-    for (name, u, y, must_identify) in cases {
-        let result = catch_unwind(AssertUnwindSafe(|| identify_signals(&u, &y, TS, &cfg)))
-            .unwrap_or_else(|_| panic!("{name}: identification panicked"));
-        match result {
-            Ok(id) => {
-                let file = id.model_file(name);
-                file.validate().unwrap_or_else(|e| panic!("{name}: the model it gave does not validate: {e}"));
-                let fit = file.fit.as_ref().unwrap();
-                let figures = [fit.k_step_fit_pct, fit.one_step_fit_pct, fit.free_run_fit_pct];
-                assert!(figures.iter().all(|f| f.is_finite()), "{name}: fit figures {figures:?}");
-            }
-            Err(e) => {
-                assert!(!must_identify, "{name}: refused: {e}");
-                assert!(!matches!(e, IdentError::Numerical(_)), "{name}: a numerical failure: {e}");
-                assert!(e.to_string().len() > 10, "{name}: no reason given: {e}");
+    // Both forms of the ARX: the default integrator (A(1) = 0) and the free fit, whose extra column
+    // (c₀, a constant regressor) is the one a frozen sensor makes singular first.
+    for integrator in [true, false] {
+        let cfg = IdentConfig { integrator, ..IdentConfig::default() };
+        for (name, u, y, must_identify) in &cases {
+            let name = format!("{name} ({})", if integrator { "integrator" } else { "free A" });
+            let must_identify = *must_identify;
+            let result = catch_unwind(AssertUnwindSafe(|| identify_signals(u, y, TS, &cfg)))
+                .unwrap_or_else(|_| panic!("{name}: identification panicked"));
+            match result {
+                Ok(id) => {
+                    let file = id.model_file(&name);
+                    file.validate().unwrap_or_else(|e| panic!("{name}: the model it gave does not validate: {e}"));
+                    let fit = file.fit.as_ref().unwrap();
+                    let figures = [fit.k_step_fit_pct, fit.one_step_fit_pct, fit.free_run_fit_pct];
+                    assert!(figures.iter().all(|f| f.is_finite()), "{name}: fit figures {figures:?}");
+                }
+                Err(e) => {
+                    assert!(!must_identify, "{name}: refused: {e}");
+                    assert!(!matches!(e, IdentError::Numerical(_)), "{name}: a numerical failure: {e}");
+                    assert!(e.to_string().len() > 10, "{name}: no reason given: {e}");
+                }
             }
         }
     }

@@ -110,7 +110,7 @@ impl Default for ControllerSpec {
 /// Default damping: overdamped, so the dominant pair is real (no overshoot from the poles).
 /// Chosen with ωn, lc and e_se on the virtual rig: see [`DEFAULT_WN`].
 pub const DEFAULT_ZETA: f64 = 2.0;
-/// Default natural frequency (rad/s). With ζ = 2 the dominant pole is at s ≈ −2.5 rad/s and the
+/// Default natural frequency (rad/s). With ζ = 2 the dominant pole is at s ≈ −2.4 rad/s and the
 /// rig's 100 mm step rises in ≈ 0.9 s. Faster designs (ωn ≥ 16) raise the loop gain so much that
 /// plain PP already stalls within ≈ 0.2 mm of the target, and the three controllers' steady-state
 /// errors drown in the sensor noise; at ωn ≈ 10 the dead-zone matters as on the paper's rig.
@@ -125,9 +125,10 @@ pub const DEFAULT_ZETA: f64 = 2.0;
 pub const DEFAULT_WN: f64 = 9.0;
 /// Default FFIDZ chattering limiter: in the band FFIDZ leaves a residual dead band of
 /// (b − lc·b̂)/(1 + lc/m) in u_pp (b̂ = the model's break point). The identified b̂ includes
-/// breakaway friction and exceeds the spool's own overlap; lc = 0.6 keeps lc·b̂ (≈ 0.55 V) inside the
-/// spool band (−1.0 to 0.8 V), so the feed-forward alone never opens the valve (lc = 0.8–1 hunts
-/// around the target).
+/// breakaway friction and exceeds the spool's own overlap; lc = 0.6 keeps lc·b̂ (≈ 0.55 V) well inside
+/// the spool band (−1.0 to 0.8 V), so the feed-forward alone never opens the valve. At lc = 0.8 it
+/// reaches ≈ 0.74 V, within noise and u_pp's share of the right edge, and in the sweeps 0.8–1 hunt
+/// around the target.
 pub const DEFAULT_LC: f64 = 0.6;
 /// Default FFIDZ band on |r − y| (m). It must exceed the error at which plain PP stalls in the dead
 /// band, max(b_r, −b_l)·F(1)/G(1) (a few mm with the default poles), or FFIDZ never engages; 25 mm

@@ -148,7 +148,8 @@ impl Problem<'_> {
     /// The Hammerstein part for `effects`: the given model, or with `refit` its ARX re-fitted by
     /// least squares on the fit blocks with the effects in place (separable: the effect's few
     /// parameters by PSO, the ARX in closed form). Falls back to the given ARX if the regression is
-    /// degenerate.
+    /// degenerate. A given integrator (A(1) = 0, the identification's default) stays one: a free
+    /// A(1) would fit a weak spring the cylinder does not have (`crate::ident::separable`).
     pub fn base_for(&self, effects: &[Effect]) -> Hammerstein {
         if !self.refit {
             return self.base.clone();
@@ -162,20 +163,28 @@ impl Problem<'_> {
         if rows.len() < 4 * (na + nb) {
             return self.base.clone();
         }
-        let phi = nalgebra::DMatrix::from_fn(rows.len(), na + nb, |r, j| {
+        // With A(1) = 0, a_na = −1 − Σ a_j (j < na), so x(t) − x(t−na) regresses on
+        // −(x(t−j) − x(t−na)) for j < na and the B columns.
+        let integrator = (1.0 + arx.a.iter().sum::<f64>()).abs() < 1e-12;
+        let free_a = if integrator { na - 1 } else { na };
+        let anchor = |t: usize| if integrator { x[t - na] } else { 0.0 };
+        let phi = nalgebra::DMatrix::from_fn(rows.len(), free_a + nb, |r, j| {
             let t = rows[r];
-            if j < na {
-                -x[t - 1 - j]
+            if j < free_a {
+                -(x[t - 1 - j] - anchor(t))
             } else {
-                ud[t - nk - (j - na)]
+                ud[t - nk - (j - free_a)]
             }
         });
-        let target = nalgebra::DVector::from_iterator(rows.len(), rows.iter().map(|&t| x[t]));
+        let target = nalgebra::DVector::from_iterator(rows.len(), rows.iter().map(|&t| x[t] - anchor(t)));
         match crate::ident::lstsq(&phi, &target) {
             Ok(theta) if theta.iter().all(|v| v.is_finite()) => {
                 let mut m = self.base.clone();
-                m.arx.a = theta.iter().take(na).copied().collect();
-                m.arx.b = theta.iter().skip(na).copied().collect();
+                m.arx.a = theta.iter().take(free_a).copied().collect();
+                if integrator {
+                    m.arx.a.push(-1.0 - m.arx.a.iter().sum::<f64>());
+                }
+                m.arx.b = theta.iter().skip(free_a).copied().collect();
                 if m.arx.validate().is_ok() {
                     m
                 } else {
@@ -522,6 +531,66 @@ mod tests {
         }
         assert!(th.min_rel_improvement < th.min_rel_improvement_later);
         assert!(th.min_rel_improvement_later < th.min_rel_improvement_near_noise);
+    }
+
+    /// A re-fit keeps a given integrator one (A(1) = 0 to rounding) and recovers an integrating
+    /// truth's other pole; a given free A is re-fitted freely and recovers a truth with A(1) ≠ 0.
+    /// White equation noise keeps least squares unbiased, and a free fit of the integrating truth
+    /// would put A(1) off 0 by the noise (what the refit did before it held A(1)).
+    #[test]
+    fn a_refit_keeps_an_integrator_an_integrator() {
+        let dz = DeadZone::new(-0.5, 0.4, 1.0, 1.0).unwrap();
+        let u: Vec<f64> = (0..1500).map(|k| 3.0 * (0.013 * k as f64).sin() + (0.11 * k as f64).cos()).collect();
+        let ctx = Context {
+            ts: 0.01,
+            duration: 15.0,
+            u_absmax: 4.0,
+            y_min: -0.1,
+            y_max: 0.1,
+            noise: 1e-5,
+            v_rest: 0.003,
+            spring: None,
+            position_sinusoid: crate::diagnose::signals::Sinusoid::NONE,
+        };
+        // Given (1 − q⁻¹)(1 − 0.8q⁻¹) for the truth (1 − q⁻¹)(1 − 0.7q⁻¹); given a free A for a
+        // truth with A(1) = 5e-3.
+        let cases = [(vec![-1.8, 0.8], vec![-1.7, 0.7], true), (vec![-1.8, 0.805], vec![-1.7, 0.705], false)];
+        for (a, truth_a, integrator) in cases {
+            // x(t) = −a₁x(t−1) − a₂x(t−2) + b₁u_d(t−1) + b₂u_d(t−2) + e(t), e white (a hash).
+            let ud: Vec<f64> = u.iter().map(|&v| dz.apply(v)).collect();
+            let mut y = vec![0.0; u.len()];
+            for t in 2..u.len() {
+                let e = 1e-6 * (((t as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 40) as f64 / 8388608.0 - 1.0);
+                y[t] = -truth_a[0] * y[t - 1] - truth_a[1] * y[t - 2] + 4e-4 * ud[t - 1] + 2e-4 * ud[t - 2] + e;
+            }
+            let base = Hammerstein::new(dz, Arx::new(a, vec![4e-4, 2e-4], 1).unwrap()).unwrap();
+            let p = Problem {
+                u: &u,
+                y: &y,
+                y_obs: y.clone(),
+                lag: 0,
+                ts: 0.01,
+                base,
+                k: 30,
+                fit_idx: (100..1500).step_by(3).collect(),
+                fit_rows: (100..1500).collect(),
+                val_idx: vec![],
+                ctx: ctx.clone(),
+                seed: 1,
+                initial: vec![],
+                refit: true,
+            };
+            let refitted = p.base_for(&[]).arx;
+            let a_at_1 = 1.0 + refitted.a.iter().sum::<f64>();
+            for (x, t) in refitted.a.iter().zip(&truth_a) {
+                assert!((x - t).abs() < 2e-3, "integrator {integrator}: a = {:?}, truth {truth_a:?}", refitted.a);
+            }
+            if integrator {
+                assert!(a_at_1.abs() < 1e-12, "A(1) = {a_at_1:e}: {:?}", refitted.a);
+            } else {
+                assert!((a_at_1 - 5e-3).abs() < 5e-4, "a free A is not pinned: A(1) = {a_at_1:e}");
+            }
+        }
     }
 
     /// The closed-form gain of an affine case equals the gain found by a fine scan.

@@ -28,7 +28,8 @@ pub enum ExperimentError {
     Control(#[from] crate::control::ControlError),
 }
 
-/// What the experiment does; `Default` is the paper's experiment on the nominal virtual rig.
+/// What the experiment does; `Default` is the paper's experiment on the nominal virtual rig (with the
+/// ARX identified as an integrator, A(1) = 0, where the paper fits A freely: README, "The integrator").
 #[derive(Clone, Debug)]
 pub struct ExperimentConfig {
     /// The rig at the nominal (identification and design) load.

@@ -20,7 +20,7 @@
 //! zeros are small at Ts = 10 ms, and a fitted second coefficient tends to put a zero outside the
 //! unit circle, which pole placement can only work around); nk = 1 because the sampled plant has no
 //! direct feedthrough and the spool lag (~4 ms) is below Ts. On the virtual rig at 8.2 kg this gives
-//! ≈ 90 % 50-step fit on held-out data where na = 2 gives ≈ 65 %, and larger orders gain nothing.
+//! ≈ 90 % 50-step fit on held-out data where na = 2 gives ≈ 82 %, and larger orders gain nothing.
 //!
 //! The ARX acts on deviations from `y0 = y[0]` of the recording (see [`crate::model::Hammerstein`]),
 //! so `Hammerstein::predict` on the same recording reproduces the figures reported here. With

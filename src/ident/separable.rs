@@ -11,9 +11,10 @@
 //!
 //! **The integrator.** Position is the integral of the piston's velocity. An
 //! [`integrating`](DzRegression::integrating) regression holds c₀ = −A(1) at 0: A has its root
-//! exactly at z = 1, and the operating point y0 drops out. A free c₀ (the default, MATLAB's and
-//! the paper's ARX) fits a weak spring about y0 that the cylinder does not have: the rig's
-//! identification gives A(1) ≈ −2e-5, a root at 1.0005. A controller designed from it has
+//! exactly at z = 1, and the operating point y0 drops out ([`crate::ident::IdentConfig`] asks for
+//! it by default). A free c₀ (this regression's default, MATLAB's and the paper's ARX) fits a weak
+//! spring about y0 that the cylinder does not have: the rig's identification gives A(1) ≈ −2e-5,
+//! a root at 1.0005. A controller designed from it has
 //! H ≠ G(1), and on the rig its linear loop settles about 0.3 % of the absolute position off target.
 //!
 //! **Cheap candidates.** The output columns do not depend on the dead-zone: their Gram block is

@@ -43,10 +43,11 @@ def two_pole_rise(zeta, wn):
 
 def exact_integrator(fmu):
     """The default model with its integrator root put exactly at z = 1 (a_3 = −1 − a_1 − a_2, so
-    A(1) = 0), set in both FMUs. The identified A has that root a hair outside (1.0005): with the
-    valve in its dead band the model then drifts away from y0 at ≈ 0.05 /s × (y − y0), and where a
-    stalled loop ends within the 3 s window depends on when that drift carries it across the target.
-    With the exact integrator a stall is a stall."""
+    A(1) = 0 to rounding), set in both FMUs. The shipped model is identified with A(1) held at 0
+    already, so this only guards the test against a model file identified freely (--free-arx): its
+    root lies a hair outside (1.0005), the model then drifts away from y0 at ≈ 0.05 /s × (y − y0)
+    with the valve in its dead band, and where a stalled loop ends within the 3 s window depends on
+    when that drift carries it across the target. With the exact integrator a stall is a stall."""
     a1, a2 = (float(fmu.vars[f"a[{i}]"].start) for i in (1, 2))
     return {"a[3]": -1.0 - a1 - a2}
 
