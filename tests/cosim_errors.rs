@@ -310,3 +310,93 @@ fn duplicate_instance_names_are_refused() {
     let e = expect_err(Master::new(vec![fmu.instantiate("P").unwrap(), fmu.instantiate("P").unwrap()], &cfg));
     assert!(e.to_string().contains("two instances are named 'P'"), "{e}");
 }
+
+/// A CPlant whose fmi2DoStep returns fmi2Fatal from its `fatal_at`-th step on, and which appends
+/// each freed instance's name to `dir/freed.txt`.
+fn fatal_plant(dir: &std::path::Path, fatal_at: u32) -> (Fmu, std::path::PathBuf) {
+    let marker = dir.join("freed.txt");
+    let extra = [format!("-DFATAL_AT_STEP={fatal_at}"), format!("-DFREE_MARKER=\"{}\"", marker.display())];
+    let path = c_fmu::build_fmu_full(dir, c_fmu::PLANT, |x| x, &extra).unwrap();
+    (Fmu::load(path).unwrap(), marker)
+}
+
+fn freed(marker: &std::path::Path) -> Vec<String> {
+    std::fs::read_to_string(marker).unwrap_or_default().lines().map(str::to_owned).collect()
+}
+
+/// FMI 2.0 (2.1.3): after fmi2Fatal "it is not possible to call any other function for any of the
+/// FMU instances". The importer then refuses every call on every instance of that FMU, and a new
+/// instance, by name, and frees none of them (fmi2FreeInstance is a call too). The same build,
+/// stepped short of the fault, is freed as usual: the marker works.
+#[test]
+fn after_fmi2_fatal_no_instance_of_that_fmu_is_called_again() {
+    let d = tmp();
+    let (fmu, marker) = fatal_plant(d.path(), 3);
+    {
+        let (mut a, mut b) = (fmu.instantiate("a").unwrap(), fmu.instantiate("b").unwrap());
+        for i in [&mut a, &mut b] {
+            i.initialize(0.0, None).unwrap();
+        }
+        let h = 0.01;
+        for k in 0..3 {
+            a.do_step(k as f64 * h, h).unwrap();
+        }
+        let e = expect_err(a.do_step(3.0 * h, h));
+        assert!(matches!(e, CosimError::Call { status: Status::Fatal, .. }), "{e:?}");
+        assert!(e.to_string().contains("corrupted"), "the FMU's own message is carried: {e}");
+        for e in [
+            expect_err(a.terminate()),
+            expect_err(a.reset()),
+            expect_err(b.do_step(0.0, h)),
+            expect_err(b.get_real(&[0], &mut [0.0])),
+            expect_err(fmu.instantiate("c")),
+        ] {
+            assert!(matches!(e, CosimError::FmuFatal { .. }), "{e:?}");
+            assert!(e.to_string().contains("returned fmi2Fatal"), "{e}");
+            assert!(!e.is_input_error(), "a runtime failure: {e}");
+        }
+    }
+    drop(fmu);
+    assert_eq!(freed(&marker), Vec::<String>::new(), "no fmi2FreeInstance after fmi2Fatal");
+
+    let d = tmp();
+    let (fmu, marker) = fatal_plant(d.path(), 3);
+    {
+        let mut a = fmu.instantiate("a").unwrap();
+        a.initialize(0.0, None).unwrap();
+        a.do_step(0.0, 0.01).unwrap();
+    }
+    assert_eq!(freed(&marker), vec!["a".to_owned()], "a healthy instance is freed when dropped");
+}
+
+/// The master stops at fmi2Fatal: a further step makes no call, and `finish` terminates the
+/// other FMU's instance but not the fatal one, and reports that.
+#[test]
+fn the_master_makes_no_call_after_fmi2_fatal() {
+    let d = tmp();
+    let (plant, marker) = fatal_plant(d.path(), 4);
+    let ctrl = Fmu::load(c_fmu::build_fmu(d.path(), c_fmu::CONTROLLER).unwrap()).unwrap();
+    let mut m = Master::new(
+        vec![ctrl.instantiate("CController").unwrap(), plant.instantiate("CPlant").unwrap()],
+        &loop_config(),
+    )
+    .unwrap();
+    let mut rows = 0;
+    let e = loop {
+        match m.step() {
+            Ok(Some(_)) => rows += 1,
+            Ok(None) => panic!("the run ended without the fault"),
+            Err(e) => break e,
+        }
+    };
+    assert_eq!(rows, 4, "rows at t0 … t3, then the 5th step's fmi2Fatal");
+    assert!(e.to_string().contains("fmi2Fatal"), "{e}");
+    let again = expect_err(m.step());
+    assert!(matches!(again, CosimError::FmuFatal { .. }), "{again:?}");
+    let fin = expect_err(m.finish());
+    assert!(matches!(fin, CosimError::FmuFatal { .. }), "{fin:?}");
+    let instances = m.into_instances();
+    assert_eq!(instances[0].phase(), Phase::Terminated, "the controller is terminated");
+    drop(instances);
+    assert_eq!(freed(&marker), Vec::<String>::new(), "the fatal plant is not freed");
+}

@@ -10,6 +10,7 @@
  * (allowed by FMI 2.0), so an importer that passes a short-lived struct would be caught.
  * Written from the standard headers only. */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
@@ -93,6 +94,11 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
 void fmi2FreeInstance(fmi2Component c) {
     Instance *i = (Instance *)c;
     if (!i) return;
+#ifdef FREE_MARKER
+    /* Test builds: append the instance's name to a file, so a test sees which were freed. */
+    FILE *marker = fopen(FREE_MARKER, "a");
+    if (marker) { fprintf(marker, "%s\n", i->name); fclose(marker); }
+#endif
     free(i->name);
     free(i);
 }
@@ -316,6 +322,13 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
     (void)no_set_prior;
     Instance *i = (Instance *)c;
     if (bad_state(i, "fmi2DoStep", M_STEP)) return fmi2Error;
+#ifdef FATAL_AT_STEP
+    /* Test builds: stand in for an FMU whose computations broke (FMI 2.0's fmi2Fatal). */
+    if (i->d.n_steps >= FATAL_AT_STEP) {
+        LOG_ERROR(i, "fmi2DoStep: the model's memory is corrupted (a test build's fmi2Fatal)");
+        return fmi2Fatal;
+    }
+#endif
     double ts = model_ts(&i->d);
     double tol = 1e-9 * (fabs(t) > 1.0 ? fabs(t) : 1.0);
     if (fabs(t - i->d.time) > tol) {

@@ -39,10 +39,16 @@ pub fn fmi2_headers() -> Result<PathBuf, String> {
 
 /// Compiles one model file into a shared library.
 pub fn compile(model_c: &str, out_so: &Path) -> Result<(), String> {
+    compile_with(model_c, out_so, &[])
+}
+
+/// [`compile`] with extra gcc arguments (e.g. `-DFATAL_AT_STEP=3` for a test build).
+pub fn compile_with(model_c: &str, out_so: &Path, extra: &[String]) -> Result<(), String> {
     let headers = fmi2_headers()?;
     let dir = source_dir();
     let out = Command::new("gcc")
         .args(["-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall"])
+        .args(extra)
         .arg("-I")
         .arg(&dir)
         .arg("-I")
@@ -84,9 +90,21 @@ pub fn build_fmu_with(
     model: (&str, &str, &str),
     edit_xml: impl Fn(String) -> String,
 ) -> Result<PathBuf, String> {
+    build_fmu_full(dir, model, edit_xml, &[])
+}
+
+/// [`build_fmu_with`] compiled with extra gcc arguments (test builds: `-DFATAL_AT_STEP=n` makes
+/// fmi2DoStep return fmi2Fatal from the n-th step on, `-DFREE_MARKER="\"path\""` appends each
+/// freed instance's name to `path`).
+pub fn build_fmu_full(
+    dir: &Path,
+    model: (&str, &str, &str),
+    edit_xml: impl Fn(String) -> String,
+    extra: &[String],
+) -> Result<PathBuf, String> {
     let (id, c, xml) = model;
     let so = dir.join(format!("{id}.so"));
-    compile(c, &so)?;
+    compile_with(c, &so, extra)?;
     let xml_text = std::fs::read_to_string(source_dir().join(xml)).map_err(|e| e.to_string())?;
     let bin = std::fs::read(&so).map_err(|e| e.to_string())?;
     let fmu = dir.join(format!("{id}.fmu"));

@@ -110,6 +110,13 @@ pub enum CosimError {
     #[error("FMU {fmu}, instance '{instance}': {call}: {reason}")]
     Usage { fmu: String, instance: String, call: &'static str, reason: String },
 
+    /// An instance of this FMU returned fmi2Fatal before: FMI 2.0 allows no further call to any
+    /// of its instances, so none is made (not even fmi2FreeInstance).
+    #[error(
+        "FMU {fmu}, instance '{instance}': not called: an instance of this FMU returned fmi2Fatal, after which FMI 2.0 allows no call to any of its instances"
+    )]
+    FmuFatal { fmu: String, instance: String },
+
     #[error("FMU {fmu}: no variable named '{name}' ({hint})")]
     UnknownVariable { fmu: String, name: String, hint: String },
 
@@ -164,6 +171,7 @@ impl CosimError {
                 | CosimError::Instantiate { .. }
                 | CosimError::Call { .. }
                 | CosimError::Usage { .. }
+                | CosimError::FmuFatal { .. }
                 | CosimError::Output { .. }
         )
     }

@@ -61,6 +61,9 @@ pub(crate) struct FmuShared {
     pub api: Api,
     pub resource_uri: String,
     pub source: PathBuf,
+    /// An instance returned fmi2Fatal: FMI 2.0 (2.1.3) then allows no further call to any instance
+    /// of this FMU, fmi2FreeInstance included.
+    pub fatal: std::sync::atomic::AtomicBool,
     _library: Library,
     dir: TempDir,
 }
@@ -120,7 +123,15 @@ impl Fmu {
         let api = Api::resolve(&id, &library)?;
         let resource_uri = file_uri(&dir.path.join("resources"));
         Ok(Fmu {
-            shared: Arc::new(FmuShared { info, api, resource_uri, source: path.to_owned(), _library: library, dir }),
+            shared: Arc::new(FmuShared {
+                info,
+                api,
+                resource_uri,
+                source: path.to_owned(),
+                fatal: false.into(),
+                _library: library,
+                dir,
+            }),
         })
     }
 

@@ -6,6 +6,7 @@
 
 use std::ffi::CString;
 use std::ptr;
+use std::sync::atomic::Ordering;
 use std::sync::Arc;
 
 use fmi_rs::fmi2::types::{fmi2Component, fmi2FMUstate};
@@ -84,6 +85,9 @@ impl Instance {
         if name.trim().is_empty() {
             return Err(usage("the instance name must not be empty".into()));
         }
+        if shared.fatal.load(Ordering::Relaxed) {
+            return Err(CosimError::FmuFatal { fmu, instance: name.to_owned() });
+        }
         let c_name = cstring("instance name", name).map_err(usage)?;
         let c_guid = cstring("GUID", &shared.info.guid).map_err(usage)?;
         let c_uri = cstring("resource URI", &shared.resource_uri).map_err(usage)?;
@@ -158,6 +162,9 @@ impl Instance {
         if matches!(status, Status::Error | Status::Fatal | Status::Invalid(_)) {
             self.phase = Phase::Failed;
         }
+        if status == Status::Fatal {
+            self.shared.fatal.store(true, Ordering::Relaxed);
+        }
         CosimError::Call {
             fmu: self.shared.info.model_identifier.clone(),
             instance: self.name.clone(),
@@ -177,6 +184,27 @@ impl Instance {
         }
     }
 
+    /// Whether an instance of this FMU returned fmi2Fatal (then nothing may be called on any).
+    pub fn fmu_fatal(&self) -> bool {
+        self.shared.fatal.load(Ordering::Relaxed)
+    }
+
+    /// Refuses any call once an instance of this FMU returned fmi2Fatal (FMI 2.0, 2.1.3: "it is
+    /// not possible to call any other function for any of the FMU instances").
+    #[inline(always)]
+    fn alive(&self) -> Result<(), CosimError> {
+        if self.fmu_fatal() {
+            Err(self.after_fatal())
+        } else {
+            Ok(())
+        }
+    }
+
+    #[cold]
+    pub(crate) fn after_fatal(&self) -> CosimError {
+        CosimError::FmuFatal { fmu: self.fmu_name().to_owned(), instance: self.name.clone() }
+    }
+
     #[cold]
     fn usage(&self, call: &'static str, reason: impl Into<String>) -> CosimError {
         CosimError::Usage { fmu: self.fmu_name().to_owned(), instance: self.name.clone(), call, reason: reason.into() }
@@ -193,6 +221,7 @@ impl Instance {
 
     /// `fmi2SetDebugLogging(loggingOn, all categories)`.
     pub fn set_debug_logging(&mut self, on: bool) -> Result<(), CosimError> {
+        self.alive()?;
         let s = unsafe { (self.api.set_debug_logging)(self.comp, on as i32, 0, ptr::null()) };
         self.check("fmi2SetDebugLogging", s)
     }
@@ -204,6 +233,7 @@ impl Instance {
         start: f64,
         stop: Option<f64>,
     ) -> Result<(), CosimError> {
+        self.alive()?;
         let s = unsafe {
             (self.api.setup_experiment)(
                 self.comp,
@@ -218,6 +248,7 @@ impl Instance {
     }
 
     pub fn enter_initialization_mode(&mut self) -> Result<(), CosimError> {
+        self.alive()?;
         let s = unsafe { (self.api.enter_initialization_mode)(self.comp) };
         self.check("fmi2EnterInitializationMode", s)?;
         self.phase = Phase::Initialization;
@@ -225,6 +256,7 @@ impl Instance {
     }
 
     pub fn exit_initialization_mode(&mut self) -> Result<(), CosimError> {
+        self.alive()?;
         let s = unsafe { (self.api.exit_initialization_mode)(self.comp) };
         self.check("fmi2ExitInitializationMode", s)?;
         self.phase = Phase::Stepping;
@@ -241,6 +273,7 @@ impl Instance {
     /// `fmi2Terminate`, allowed from stepComplete only: after a failed call FMI 2.0 allows just
     /// fmi2Reset or fmi2FreeInstance, so it is refused here instead of called.
     pub fn terminate(&mut self) -> Result<(), CosimError> {
+        self.alive()?;
         if self.phase == Phase::Failed {
             return Err(
                 self.usage("fmi2Terminate", "a call failed before: only fmi2Reset or freeing the instance is allowed")
@@ -254,6 +287,7 @@ impl Instance {
 
     /// `fmi2Reset`: back to the instantiated state with start values.
     pub fn reset(&mut self) -> Result<(), CosimError> {
+        self.alive()?;
         let s = unsafe { (self.api.reset)(self.comp) };
         self.check("fmi2Reset", s)?;
         self.phase = Phase::Instantiated;
@@ -263,6 +297,7 @@ impl Instance {
     /// `fmi2DoStep(t, h, noSetFMUStatePriorToCurrentPoint = true)`.
     #[inline]
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), CosimError> {
+        self.alive()?;
         let s = unsafe { (self.api.do_step)(self.comp, t, h, 1) };
         self.check("fmi2DoStep", s)
     }
@@ -270,6 +305,7 @@ impl Instance {
     #[inline]
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), CosimError> {
         self.check_len("fmi2GetReal", vrs.len(), values.len())?;
+        self.alive()?;
         let s = unsafe { (self.api.get_real)(self.comp, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
         self.check("fmi2GetReal", s)
     }
@@ -277,6 +313,7 @@ impl Instance {
     #[inline]
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), CosimError> {
         self.check_len("fmi2SetReal", vrs.len(), values.len())?;
+        self.alive()?;
         let s = unsafe { (self.api.set_real)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
         self.check("fmi2SetReal", s)
     }
@@ -284,6 +321,7 @@ impl Instance {
     #[inline]
     pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), CosimError> {
         self.check_len("fmi2GetInteger", vrs.len(), values.len())?;
+        self.alive()?;
         let s = unsafe { (self.api.get_integer)(self.comp, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
         self.check("fmi2GetInteger", s)
     }
@@ -291,6 +329,7 @@ impl Instance {
     #[inline]
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), CosimError> {
         self.check_len("fmi2SetInteger", vrs.len(), values.len())?;
+        self.alive()?;
         let s = unsafe { (self.api.set_integer)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
         self.check("fmi2SetInteger", s)
     }
@@ -299,6 +338,7 @@ impl Instance {
     pub fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), CosimError> {
         self.check_len("fmi2GetBoolean", vrs.len(), values.len())?;
         let mut raw = vec![0i32; vrs.len()];
+        self.alive()?;
         let s = unsafe { (self.api.get_boolean)(self.comp, vrs.as_ptr(), vrs.len(), raw.as_mut_ptr()) };
         self.check("fmi2GetBoolean", s)?;
         for (v, r) in values.iter_mut().zip(raw) {
@@ -310,12 +350,14 @@ impl Instance {
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), CosimError> {
         self.check_len("fmi2SetBoolean", vrs.len(), values.len())?;
         let raw: Vec<i32> = values.iter().map(|&b| b as i32).collect();
+        self.alive()?;
         let s = unsafe { (self.api.set_boolean)(self.comp, vrs.as_ptr(), vrs.len(), raw.as_ptr()) };
         self.check("fmi2SetBoolean", s)
     }
 
     pub fn get_string(&mut self, vr: u32) -> Result<String, CosimError> {
         let mut p: *const std::ffi::c_char = ptr::null();
+        self.alive()?;
         let s = unsafe { (self.api.get_string)(self.comp, &vr, 1, &mut p) };
         self.check("fmi2GetString", s)?;
         if p.is_null() {
@@ -327,6 +369,7 @@ impl Instance {
     pub fn set_string(&mut self, vr: u32, value: &str) -> Result<(), CosimError> {
         let c = CString::new(value).map_err(|_| self.usage("fmi2SetString", "the value contains a NUL byte"))?;
         let p = c.as_ptr();
+        self.alive()?;
         let s = unsafe { (self.api.set_string)(self.comp, &vr, 1, &p) };
         self.check("fmi2SetString", s)
     }
@@ -419,6 +462,7 @@ impl Instance {
             return Err(self.usage("fmi2GetFMUstate", "the FMU does not export it (canGetAndSetFMUstate)"));
         };
         let mut st: fmi2FMUstate = ptr::null_mut();
+        self.alive()?;
         let s = unsafe { f(self.comp, &mut st) };
         self.check("fmi2GetFMUstate", s)?;
         self.states.push(st);
@@ -431,6 +475,7 @@ impl Instance {
             return Err(self.usage("fmi2GetFMUstate", "the FMU does not export it (canGetAndSetFMUstate)"));
         };
         let mut st = self.state_ptr(id, "fmi2GetFMUstate")?;
+        self.alive()?;
         let s = unsafe { f(self.comp, &mut st) };
         self.states[id.0] = st;
         self.check("fmi2GetFMUstate", s)
@@ -442,6 +487,7 @@ impl Instance {
             return Err(self.usage("fmi2SetFMUstate", "the FMU does not export it (canGetAndSetFMUstate)"));
         };
         let st = self.state_ptr(id, "fmi2SetFMUstate")?;
+        self.alive()?;
         let s = unsafe { f(self.comp, st) };
         self.check("fmi2SetFMUstate", s)?;
         // FMI 2.0's way back from fmi2Error: the instance is where the state was saved, which
@@ -459,6 +505,7 @@ impl Instance {
         };
         let st = self.state_ptr(id, "fmi2SerializeFMUstate")?;
         let mut n = 0usize;
+        self.alive()?;
         let s = unsafe { size_f(self.comp, st, &mut n) };
         self.check("fmi2SerializedFMUstateSize", s)?;
         let mut buf = vec![0u8; n];
@@ -473,6 +520,7 @@ impl Instance {
             return Err(self.usage("fmi2DeSerializeFMUstate", "the FMU does not export it (canSerializeFMUstate)"));
         };
         let mut st: fmi2FMUstate = ptr::null_mut();
+        self.alive()?;
         let s = unsafe { f(self.comp, bytes.as_ptr(), bytes.len(), &mut st) };
         self.check("fmi2DeSerializeFMUstate", s)?;
         self.states.push(st);
@@ -489,6 +537,11 @@ impl Instance {
 
 impl Drop for Instance {
     fn drop(&mut self) {
+        // After fmi2Fatal not even fmi2FreeInstance may be called: the component and its states
+        // are leaked, the price of not calling into an FMU that said it is corrupted.
+        if self.fmu_fatal() {
+            return;
+        }
         // SAFETY: the component is valid until here; the states belong to it.
         unsafe {
             if let Some(f) = self.api.free_fmu_state {

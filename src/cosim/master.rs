@@ -100,6 +100,8 @@ pub struct Master {
     row: Vec<f64>,
     order: Vec<usize>,
     finished: bool,
+    /// The instance whose fmi2Fatal ended the run (no call into the loop after it).
+    fatal_at: Option<usize>,
 }
 
 // SAFETY: the raw component pointers in the plan belong to `instances`, which are `Send`; the
@@ -390,6 +392,7 @@ impl Master {
             row,
             order,
             finished: false,
+            fatal_at: None,
         })
     }
 
@@ -442,6 +445,9 @@ impl Master {
         if self.k > self.n_steps {
             return Ok(None);
         }
+        if let Some(i) = self.fatal_at {
+            return Err(self.instances[i].after_fatal());
+        }
         let t = self.t0 + self.k as f64 * self.h;
         self.exchange(t).map_err(|e| at(t, e))?;
         self.row[0] = t;
@@ -453,7 +459,7 @@ impl Master {
                 // SAFETY: the component is alive as long as `self.instances` is.
                 let s = unsafe { do_step(comp, t, self.h, 1) };
                 if (s as u32) > 1 {
-                    return Err(at(t, self.instances[i].fail("fmi2DoStep", s)));
+                    return Err(at(t, self.fail_at(i, "fmi2DoStep", s)));
                 }
             }
         }
@@ -498,7 +504,8 @@ impl Master {
             };
             if (s as u32) > 1 {
                 let call = if op.kind == OpKind::Set { "fmi2SetReal" } else { "fmi2GetReal" };
-                return Err(self.instances[op.inst].fail(call, s));
+                let inst = op.inst;
+                return Err(self.fail_at(inst, call, s));
             }
         }
         Ok(())
@@ -569,6 +576,20 @@ impl Master {
             end: self.t0 + self.n_steps as f64 * self.h,
             step_size: self.h,
         })
+    }
+}
+
+impl Master {
+    /// The error of a failed call of instance `i`; after fmi2Fatal the master makes no more calls
+    /// into the run's loop (FMI 2.0 allows none to any instance of that FMU).
+    #[cold]
+    #[inline(never)]
+    fn fail_at(&mut self, i: usize, call: &'static str, raw: i32) -> CosimError {
+        let e = self.instances[i].fail(call, raw);
+        if self.instances[i].fmu_fatal() {
+            self.fatal_at = Some(i);
+        }
+        e
     }
 }
 
