@@ -310,3 +310,17 @@ fn an_interrupted_run_leaves_the_earlier_output_and_no_partial_file() {
         assert_eq!(std::fs::read_to_string(d.path().join("loop.csv")).unwrap(), "the earlier output\n");
     }
 }
+
+/// An FMU that returns fmi2Fatal mid-run: exit 1 (the FMU failed, not the input), its own message
+/// and the time on stderr.
+#[test]
+fn a_fatal_fmu_is_a_runtime_failure_with_its_message() {
+    let d = tempfile::tempdir().unwrap();
+    c_fmu::build_fmu(d.path(), c_fmu::CONTROLLER).unwrap();
+    c_fmu::build_fmu_full(d.path(), c_fmu::PLANT, |x| x, &["-DFATAL_AT_STEP=5".to_owned()]).unwrap();
+    let o = epa(&loop_args(&["--stop", "1", "--out", "loop.csv"]), d.path());
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("fmi2Fatal") && err.contains("corrupted"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}

@@ -400,3 +400,44 @@ fn the_master_makes_no_call_after_fmi2_fatal() {
     drop(instances);
     assert_eq!(freed(&marker), Vec::<String>::new(), "the fatal plant is not freed");
 }
+
+/// A fatal reached through one master stops another master's loop on the same FMU before any
+/// call: the flag is the FMU's, not the master's.
+#[test]
+fn a_fatal_seen_by_one_master_stops_another_on_the_same_fmu() {
+    let d = tmp();
+    let (plant, marker) = fatal_plant(d.path(), 2);
+    let ctrl = Fmu::load(c_fmu::build_fmu(d.path(), c_fmu::CONTROLLER).unwrap()).unwrap();
+    let new_master = || {
+        Master::new(
+            vec![ctrl.instantiate("CController").unwrap(), plant.instantiate("CPlant").unwrap()],
+            &loop_config(),
+        )
+        .unwrap()
+    };
+    let (mut first, mut second) = (new_master(), new_master());
+    let e = loop {
+        if let Err(e) = first.step() {
+            break e;
+        }
+    };
+    assert!(e.to_string().contains("fmi2Fatal"), "{e}");
+    let e = expect_err(second.step());
+    assert!(matches!(e, CosimError::FmuFatal { .. }), "the second master calls nothing: {e:?}");
+    drop((first, second));
+    assert_eq!(freed(&marker), Vec::<String>::new(), "neither plant instance is freed");
+}
+
+/// After a failed call the master refuses to go on: the instances may no longer share one
+/// communication point (here the plant refused a fixed parameter between two steps).
+#[test]
+fn the_master_refuses_to_step_after_a_failed_call() {
+    let d = tmp();
+    let mut m = master(d.path(), &loop_config()).unwrap();
+    m.step().unwrap();
+    m.step().unwrap();
+    let e = expect_err(m.instance_mut("CPlant").unwrap().set_real_by_name("b", 1.0));
+    assert!(matches!(e, CosimError::Call { status: Status::Error, .. }), "{e:?}");
+    let again = expect_err(m.step());
+    assert!(again.to_string().contains("no longer at one communication point"), "{again}");
+}

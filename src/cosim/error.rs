@@ -180,6 +180,8 @@ impl CosimError {
     /// becomes [`CosimError::Setup`], an input error; others stay as they are.
     pub fn during_setup(self) -> Self {
         match self {
+            // fmi2Fatal is the FMU broken, whatever it was given.
+            CosimError::Call { status: Status::Fatal, .. } => self,
             CosimError::Call { .. } => CosimError::Setup { cause: Box::new(self) },
             other => other,
         }
@@ -217,5 +219,14 @@ mod tests {
         assert_eq!(setup.to_string(), call().to_string(), "the message is the call's");
         let other = CosimError::Config("x".into()).during_setup();
         assert!(matches!(other, CosimError::Config(_)), "only refused calls change");
+        let fatal = CosimError::Call {
+            fmu: "F".into(),
+            instance: "i".into(),
+            call: "fmi2ExitInitializationMode",
+            status: Status::Fatal,
+            log: vec![],
+        }
+        .during_setup();
+        assert!(!fatal.is_input_error(), "fmi2Fatal is the FMU's failure, not the input's: {fatal:?}");
     }
 }

@@ -4,6 +4,7 @@
 //! the `Fmu` and all its instances are dropped.
 
 use std::fs::File;
+use std::mem::ManuallyDrop;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -64,8 +65,18 @@ pub(crate) struct FmuShared {
     /// An instance returned fmi2Fatal: FMI 2.0 (2.1.3) then allows no further call to any instance
     /// of this FMU, fmi2FreeInstance included.
     pub fatal: std::sync::atomic::AtomicBool,
-    _library: Library,
+    /// Not unloaded after fmi2Fatal: unloading runs the library's destructors, FMU code too.
+    library: ManuallyDrop<Library>,
     dir: TempDir,
+}
+
+impl Drop for FmuShared {
+    fn drop(&mut self) {
+        if !*self.fatal.get_mut() {
+            // SAFETY: the last instance is gone (each holds an Arc of this); not used again.
+            unsafe { ManuallyDrop::drop(&mut self.library) };
+        }
+    }
 }
 
 /// An FMI 2.0 Co-Simulation FMU loaded from its `.fmu` archive.
@@ -129,7 +140,7 @@ impl Fmu {
                 resource_uri,
                 source: path.to_owned(),
                 fatal: false.into(),
-                _library: library,
+                library: ManuallyDrop::new(library),
                 dir,
             }),
         })

@@ -5,6 +5,7 @@
 //! and the FMU's logged messages). Calls by name resolve the name first (setup, not loops).
 
 use std::ffi::CString;
+use std::mem::ManuallyDrop;
 use std::ptr;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
@@ -40,7 +41,8 @@ pub enum Phase {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StateId(usize);
 
-/// An instance of an FMU. Dropping it calls `fmi2FreeInstance` (after freeing saved states).
+/// An instance of an FMU. Dropping it calls `fmi2FreeInstance` (after freeing saved states), unless
+/// an instance of the FMU returned fmi2Fatal: then it calls nothing and leaks.
 pub struct Instance {
     comp: fmi2Component,
     api: Api,
@@ -48,9 +50,9 @@ pub struct Instance {
     name: String,
     states: Vec<fmi2FMUstate>,
     log: Arc<MessageLog>,
-    // Kept alive until fmi2FreeInstance: FMUs may keep these pointers.
-    _callbacks: Callbacks,
-    _strings: [CString; 3],
+    // Kept alive until fmi2FreeInstance (FMUs may keep these pointers); leaked after fmi2Fatal.
+    callbacks: ManuallyDrop<Callbacks>,
+    strings: ManuallyDrop<[CString; 3]>,
     shared: Arc<FmuShared>,
 }
 
@@ -116,8 +118,8 @@ impl Instance {
             name: name.to_owned(),
             states: Vec::new(),
             log,
-            _callbacks: callbacks,
-            _strings: [c_name, c_guid, c_uri],
+            callbacks: ManuallyDrop::new(callbacks),
+            strings: ManuallyDrop::new([c_name, c_guid, c_uri]),
             shared,
         })
     }
@@ -537,8 +539,9 @@ impl Instance {
 
 impl Drop for Instance {
     fn drop(&mut self) {
-        // After fmi2Fatal not even fmi2FreeInstance may be called: the component and its states
-        // are leaked, the price of not calling into an FMU that said it is corrupted.
+        // After fmi2Fatal not even fmi2FreeInstance may be called: the component, its states and
+        // what it may point to (callbacks, strings) are leaked, the price of not calling into an
+        // FMU that said it is corrupted.
         if self.fmu_fatal() {
             return;
         }
@@ -552,6 +555,9 @@ impl Drop for Instance {
                 }
             }
             (self.api.free_instance)(self.comp);
+            // SAFETY: the component is gone, and these are not used again.
+            ManuallyDrop::drop(&mut self.callbacks);
+            ManuallyDrop::drop(&mut self.strings);
         }
     }
 }

@@ -20,7 +20,7 @@ use std::io::Write;
 
 use super::description::{Causality, VarType};
 use super::error::CosimError;
-use super::instance::Instance;
+use super::instance::{Instance, Phase};
 use super::signal::Signal;
 use super::spec::{MasterConfig, Scheme, VarPath};
 
@@ -100,8 +100,6 @@ pub struct Master {
     row: Vec<f64>,
     order: Vec<usize>,
     finished: bool,
-    /// The instance whose fmi2Fatal ended the run (no call into the loop after it).
-    fatal_at: Option<usize>,
 }
 
 // SAFETY: the raw component pointers in the plan belong to `instances`, which are `Send`; the
@@ -392,7 +390,6 @@ impl Master {
             row,
             order,
             finished: false,
-            fatal_at: None,
         })
     }
 
@@ -445,8 +442,16 @@ impl Master {
         if self.k > self.n_steps {
             return Ok(None);
         }
-        if let Some(i) = self.fatal_at {
+        // Also a fatal this master did not see (another master or a bare instance of the same FMU).
+        if let Some(i) = self.instances.iter().position(Instance::fmu_fatal) {
             return Err(self.instances[i].after_fatal());
+        }
+        // After a failed call some instances have stepped past this point and others not.
+        if let Some(i) = self.instances.iter().position(|i| i.phase() == Phase::Failed) {
+            return Err(config_err(format!(
+                "instance '{}' failed a call earlier in this run: the instances are no longer at one communication point",
+                self.instances[i].name()
+            )));
         }
         let t = self.t0 + self.k as f64 * self.h;
         self.exchange(t).map_err(|e| at(t, e))?;
@@ -459,7 +464,7 @@ impl Master {
                 // SAFETY: the component is alive as long as `self.instances` is.
                 let s = unsafe { do_step(comp, t, self.h, 1) };
                 if (s as u32) > 1 {
-                    return Err(at(t, self.fail_at(i, "fmi2DoStep", s)));
+                    return Err(at(t, self.instances[i].fail("fmi2DoStep", s)));
                 }
             }
         }
@@ -504,8 +509,7 @@ impl Master {
             };
             if (s as u32) > 1 {
                 let call = if op.kind == OpKind::Set { "fmi2SetReal" } else { "fmi2GetReal" };
-                let inst = op.inst;
-                return Err(self.fail_at(inst, call, s));
+                return Err(self.instances[op.inst].fail(call, s));
             }
         }
         Ok(())
@@ -576,20 +580,6 @@ impl Master {
             end: self.t0 + self.n_steps as f64 * self.h,
             step_size: self.h,
         })
-    }
-}
-
-impl Master {
-    /// The error of a failed call of instance `i`; after fmi2Fatal the master makes no more calls
-    /// into the run's loop (FMI 2.0 allows none to any instance of that FMU).
-    #[cold]
-    #[inline(never)]
-    fn fail_at(&mut self, i: usize, call: &'static str, raw: i32) -> CosimError {
-        let e = self.instances[i].fail(call, raw);
-        if self.instances[i].fmu_fatal() {
-            self.fatal_at = Some(i);
-        }
-        e
     }
 }
 

@@ -165,7 +165,8 @@ impl Problem<'_> {
         }
         // With A(1) = 0, a_na = −1 − Σ a_j (j < na), so x(t) − x(t−na) regresses on
         // −(x(t−j) − x(t−na)) for j < na and the B columns.
-        let integrator = (1.0 + arx.a.iter().sum::<f64>()).abs() < 1e-12;
+        // 1e-9: a model file rounded by hand stays an integrator.
+        let integrator = (1.0 + arx.a.iter().sum::<f64>()).abs() < 1e-9;
         let free_a = if integrator { na - 1 } else { na };
         let anchor = |t: usize| if integrator { x[t - na] } else { 0.0 };
         let phi = nalgebra::DMatrix::from_fn(rows.len(), free_a + nb, |r, j| {
