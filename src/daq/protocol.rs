@@ -25,6 +25,11 @@
 //! - **streaming** ([`smp::STREAMING`] set): the rig samples on its own clock, one sample frame per
 //!   period, `ack` = the newest command it had; the host takes the newest sample.
 //!
+//! **Order (both modes).** UDP may reorder or repeat datagrams. An endpoint applies a command only
+//! when its `seq` is newer than that of every command it applied since the last probe; a final null
+//! it always applies. Otherwise an enabling command delayed past the final null would open the
+//! valve again. (`seq` wraps after 2³² commands, 497 days at 100 Hz: a session is shorter.)
+//!
 //! **Command timeout (both modes).** An endpoint in front of a real valve must put it at null by
 //! itself when no command came for a few periods (the virtual rig streaming: 2). The host sends a
 //! final null ([`cmd::FINAL`]) on every exit it can see, including its own panics, but it cannot

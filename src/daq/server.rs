@@ -116,6 +116,8 @@ pub struct ServerReport {
     pub samples_sent: u64,
     pub rejected: u64,
     pub malformed: u64,
+    /// Commands not newer than one already applied (a reordered or repeated datagram): ignored.
+    pub out_of_order: u64,
 }
 
 pub struct RigServer {
@@ -127,6 +129,8 @@ pub struct RigServer {
     peer: Option<SocketAddr>,
     seq: u32,
     last_cmd: u32,
+    /// Newest command seq applied in this session (a probe starts one at 0).
+    applied_seq: u32,
     u: f64,
     last_cmd_at: Instant,
     stuck_y: Option<f64>,
@@ -167,6 +171,7 @@ impl RigServer {
             peer: None,
             seq: 0,
             last_cmd: 0,
+            applied_seq: 0,
             u: 0.0,
             last_cmd_at: now,
             stuck_y: None,
@@ -265,6 +270,25 @@ impl RigServer {
             }
         }
         self.peer = Some(from);
+        // UDP may reorder or repeat datagrams: a command not newer than one already applied is
+        // ignored (an enabling command arriving after the final null would open the valve again).
+        // A probe starts a session; a final null is always safe to apply.
+        let (probe, fin) = (f.status & cmd::PROBE != 0, f.status & cmd::FINAL != 0);
+        if probe {
+            self.applied_seq = 0;
+        } else if f.seq <= self.applied_seq && !fin {
+            if self.report.out_of_order == 0 {
+                log(&format!(
+                    "ignoring command {} from {from}: not newer than command {} already applied (a reordered or \
+                     repeated datagram)",
+                    f.seq, self.applied_seq
+                ));
+            }
+            self.report.out_of_order += 1;
+            return Ok(false);
+        } else {
+            self.applied_seq = self.applied_seq.max(f.seq);
+        }
         self.last_cmd = f.seq;
         self.last_cmd_at = Instant::now();
         let mut rejected = 0;

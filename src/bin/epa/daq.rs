@@ -493,8 +493,8 @@ pub fn serve(args: ServerArgs) -> CliResult {
     }
     let report = server.run(&stop, &mut |m| eprintln!("epa rig-server: {m}")).map_err(daq_err)?;
     eprintln!(
-        "epa rig-server: {} commands, {} samples sent, {} commands rejected, {} malformed datagrams",
-        report.commands, report.samples_sent, report.rejected, report.malformed
+        "epa rig-server: {} commands, {} samples sent, {} commands rejected, {} out of order (ignored), {} malformed datagrams",
+        report.commands, report.samples_sent, report.rejected, report.out_of_order, report.malformed
     );
     Ok(())
 }
