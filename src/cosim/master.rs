@@ -442,16 +442,8 @@ impl Master {
         if self.k > self.n_steps {
             return Ok(None);
         }
-        // Also a fatal this master did not see (another master or a bare instance of the same FMU).
-        if let Some(i) = self.instances.iter().position(Instance::fmu_fatal) {
-            return Err(self.instances[i].after_fatal());
-        }
-        // After a failed call some instances have stepped past this point and others not.
-        if let Some(i) = self.instances.iter().position(|i| i.phase() == Phase::Failed) {
-            return Err(config_err(format!(
-                "instance '{}' failed a call earlier in this run: the instances are no longer at one communication point",
-                self.instances[i].name()
-            )));
+        if self.instances.iter().any(|i| i.fmu_fatal() || i.phase() == Phase::Failed) {
+            return Err(self.halted());
         }
         let t = self.t0 + self.k as f64 * self.h;
         self.exchange(t).map_err(|e| at(t, e))?;
@@ -580,6 +572,22 @@ impl Master {
             end: self.t0 + self.n_steps as f64 * self.h,
             step_size: self.h,
         })
+    }
+}
+
+impl Master {
+    /// Why the run cannot go on: an fmi2Fatal of one of its FMUs (also one this master did not see:
+    /// another master or a bare instance of the same FMU), or a failed call, after which some
+    /// instances have stepped past this point and others not.
+    #[cold]
+    fn halted(&self) -> CosimError {
+        if let Some(i) = self.instances.iter().find(|i| i.fmu_fatal()) {
+            return i.after_fatal();
+        }
+        let failed = self.instances.iter().find(|i| i.phase() == Phase::Failed).map_or("?", |i| i.name());
+        config_err(format!(
+            "instance '{failed}' failed a call earlier in this run: the instances are no longer at one communication point"
+        ))
     }
 }
 

@@ -534,14 +534,8 @@ mod tests {
         assert!(th.min_rel_improvement_later < th.min_rel_improvement_near_noise);
     }
 
-    /// A re-fit keeps a given integrator one (A(1) = 0 to rounding) and recovers an integrating
-    /// truth's other pole; a given free A is re-fitted freely and recovers a truth with A(1) ≠ 0.
-    /// White equation noise keeps least squares unbiased, and a free fit of the integrating truth
-    /// would put A(1) off 0 by the noise (what the refit did before it held A(1)).
-    #[test]
-    fn a_refit_keeps_an_integrator_an_integrator() {
-        let dz = DeadZone::new(-0.5, 0.4, 1.0, 1.0).unwrap();
-        let u: Vec<f64> = (0..1500).map(|k| 3.0 * (0.013 * k as f64).sin() + (0.11 * k as f64).cos()).collect();
+    /// A 15 s problem at Ts = 0.01 s on `u`, `y`: 30-step criterion, fitted on samples 100–1499.
+    fn problem<'a>(u: &'a [f64], y: &'a [f64], base: Hammerstein, refit: bool) -> Problem<'a> {
         let ctx = Context {
             ts: 0.01,
             duration: 15.0,
@@ -553,6 +547,32 @@ mod tests {
             spring: None,
             position_sinusoid: crate::diagnose::signals::Sinusoid::NONE,
         };
+        Problem {
+            u,
+            y,
+            y_obs: y.to_vec(),
+            lag: 0,
+            ts: 0.01,
+            base,
+            k: 30,
+            fit_idx: (100..1500).step_by(3).collect(),
+            fit_rows: (100..1500).collect(),
+            val_idx: vec![],
+            ctx,
+            seed: 1,
+            initial: vec![],
+            refit,
+        }
+    }
+
+    /// A re-fit keeps a given integrator one (A(1) = 0 to rounding) and recovers an integrating
+    /// truth's other pole; a given free A is re-fitted freely and recovers a truth with A(1) ≠ 0.
+    /// White equation noise keeps least squares unbiased, and a free fit of the integrating truth
+    /// would put A(1) off 0 by the noise (what the refit did before it held A(1)).
+    #[test]
+    fn a_refit_keeps_an_integrator_an_integrator() {
+        let dz = DeadZone::new(-0.5, 0.4, 1.0, 1.0).unwrap();
+        let u: Vec<f64> = (0..1500).map(|k| 3.0 * (0.013 * k as f64).sin() + (0.11 * k as f64).cos()).collect();
         // Given (1 − q⁻¹)(1 − 0.8q⁻¹) for the truth (1 − q⁻¹)(1 − 0.7q⁻¹); given a free A for a
         // truth with A(1) = 5e-3.
         let cases = [(vec![-1.8, 0.8], vec![-1.7, 0.7], true), (vec![-1.8, 0.805], vec![-1.7, 0.705], false)];
@@ -565,22 +585,7 @@ mod tests {
                 y[t] = -truth_a[0] * y[t - 1] - truth_a[1] * y[t - 2] + 4e-4 * ud[t - 1] + 2e-4 * ud[t - 2] + e;
             }
             let base = Hammerstein::new(dz, Arx::new(a, vec![4e-4, 2e-4], 1).unwrap()).unwrap();
-            let p = Problem {
-                u: &u,
-                y: &y,
-                y_obs: y.clone(),
-                lag: 0,
-                ts: 0.01,
-                base,
-                k: 30,
-                fit_idx: (100..1500).step_by(3).collect(),
-                fit_rows: (100..1500).collect(),
-                val_idx: vec![],
-                ctx: ctx.clone(),
-                seed: 1,
-                initial: vec![],
-                refit: true,
-            };
+            let p = problem(&u, &y, base, true);
             let refitted = p.base_for(&[]).arx;
             let a_at_1 = 1.0 + refitted.a.iter().sum::<f64>();
             for (x, t) in refitted.a.iter().zip(&truth_a) {
@@ -608,33 +613,7 @@ mod tests {
         let truth = AugmentedModel { base: truth, ts: 0.01, effects: vec![Effect::DeadTime { delay_s: 0.02 }] };
         let y: Vec<f64> =
             truth.simulate(&u, 0.0).iter().enumerate().map(|(i, v)| v + 1e-4 * ((i * 37) % 11) as f64).collect();
-        let ctx = Context {
-            ts: 0.01,
-            duration: 15.0,
-            u_absmax: 4.0,
-            y_min: -0.1,
-            y_max: 0.1,
-            noise: 1e-5,
-            v_rest: 0.003,
-            spring: None,
-            position_sinusoid: crate::diagnose::signals::Sinusoid::NONE,
-        };
-        let p = Problem {
-            u: &u,
-            y: &y,
-            y_obs: y.clone(),
-            lag: 0,
-            ts: 0.01,
-            base,
-            k: 30,
-            fit_idx: (100..1500).step_by(3).collect(),
-            fit_rows: (100..1500).collect(),
-            val_idx: vec![],
-            ctx,
-            seed: 1,
-            initial: vec![],
-            refit: false,
-        };
+        let p = problem(&u, &y, base, false);
         let eff = vec![Effect::DeadTime { delay_s: 0.02 }];
         let (g, sse) = p.best_gain(&eff, 1.0, &p.fit_idx);
         let scan = (0..=400).map(|i| 0.9 + i as f64 * 0.001).map(|g| (g, p.sse(&p.model(g, &eff), &p.fit_idx)));
