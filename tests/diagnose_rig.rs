@@ -298,6 +298,31 @@ fn rich_model_load_change_is_named_located_and_measured() {
     assert!(named >= 4, "load_change: named first on {named} of 6 seeds, expected at least 4");
 }
 
+/// The selection's backward step, on a case where it matters: the load change of the test above,
+/// seed 6, on a model identified with A(1) = 0 (the identification's default). A dead time, which
+/// mimics part of the slower moves, is accepted first; once the load change is found beside it,
+/// the joint re-fit shrinks the delay to nothing (0.0000 s, and before the backward step it was
+/// still reported, with the ΔBIC of 44 it had had alone). It must be taken out, say so in its
+/// rejection, and leave the load change the only finding.
+#[test]
+fn a_finding_the_later_ones_explain_is_taken_out() {
+    let cfg = pipe::rig_config();
+    let mut pipeline = pipe::Pipeline::rich(&cfg);
+    pipeline.ident.integrator = true;
+    let (_, d) = diagnose_each_seed_with(&cfg, &pipeline, &[6], Some("load_change=27:20")).pop().expect("seed 6");
+    let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
+    assert_eq!(names, ["load_change"], "findings");
+    let dead_time = d.rejected.iter().find(|r| r.effect == "dead_time").expect("dead_time among the rejected");
+    assert!(
+        dead_time.reason.starts_with("accepted, then explained by load_change"),
+        "dead_time rejected for: {}",
+        dead_time.reason
+    );
+    assert!(dead_time.score.delta_bic < 10.0, "dead_time put back is still worth ΔBIC {}", dead_time.score.delta_bic);
+    let top = &d.findings[0];
+    assert!((number(top, "at_s") - 18.0).abs() <= 3.2 && top.fit_after[1].rms_m < top.fit_before[1].rms_m);
+}
+
 /// The physics the supply-drift candidate rests on, checked on the rig itself: identified at a
 /// constant 400 kPa instead of 600 kPa (the richer pipeline's ARX, healthy rig, same excitation),
 /// the ARX's air spring sits lower by √(400/600) — its stiffness follows the supply pressure — while

@@ -11,7 +11,8 @@
 //! 3. **Judge** on the validation blocks: ΔBIC with the effective number of independent residuals,
 //!    and a minimum relative RMS improvement; the fitted effect must also be the physics it names
 //!    ([`plausible`]). Greedy forward selection: accept the best passing candidate, re-fit the
-//!    others on top of it, repeat.
+//!    others on top of it, repeat; after each acceptance, an earlier finding that the later ones
+//!    now explain (put back, it would no longer pass as a later finding) is taken out again.
 //! 4. **Explain** ([`evidence`], [`report`]): parameters in SI units, evidence in words and numbers,
 //!    `diagnosis.json`, the augmented model file, `report.html`, and a plain-language summary.
 
@@ -35,7 +36,7 @@ pub use document::{
     DIAGNOSIS_FORMAT, DIAGNOSIS_VERSION,
 };
 pub use select::Thresholds;
-use select::{Problem, Round, Stage};
+use select::{Chosen, Problem, Stage};
 
 /// Shortest recording that can be judged, s (fit and validation blocks need several steps).
 pub const MIN_DURATION_S: f64 = 8.0;
@@ -226,14 +227,12 @@ pub fn diagnose(
     let final_stage = sel.stages.last().cloned().unwrap_or_else(|| null.clone());
 
     let mut findings = vec![];
-    let accepted: Vec<&Round> = sel.rounds.iter().filter(|r| r.accepted.is_some()).collect();
-    for (i, r) in accepted.iter().enumerate() {
-        let s = &r.scored[r.accepted.unwrap()];
+    for (i, s) in sel.chosen.iter().enumerate() {
         // Rank 1 is compared with the model as given; later ones with the stage before them.
         let before = if i == 0 { given_stage.clone() } else { sel.stages[i].clone() };
         let after = &sel.stages[i + 1];
         // Parameters from the final, jointly re-fitted model.
-        let effect = final_stage.effects.iter().find(|e| e.name() == s.name).unwrap_or(&s.effect).clone();
+        let effect = final_stage.effects.iter().find(|e| e.name() == s.name).expect("a finding's effect").clone();
         let ev = evidence::explain(&evidence::Inputs {
             problem: &problem,
             before: &before,
@@ -255,12 +254,7 @@ pub fn diagnose(
             fit_before: fits(&before),
             fit_after: fits(after),
             gain_factor: after.gain,
-            score: Score {
-                delta_bic: s.delta_bic,
-                rel_improvement: s.rel_improvement,
-                n_params: s.n_params,
-                n_eff: r.n_eff,
-            },
+            score: Score::of(s),
             summary: ev.summary,
         });
     }
@@ -268,19 +262,32 @@ pub fn diagnose(
         .iter()
         .filter(|c| !findings.iter().any(|f| f.effect == c.name))
         .filter_map(|c| {
+            if let Some(s) = sel.superseded.iter().find(|s| s.name == c.name) {
+                return Some(Rejected {
+                    effect: s.name.into(),
+                    parameters: params_of(&s.effect),
+                    score: Score::of(&s.score),
+                    reason: s.reason.clone(),
+                });
+            }
             // The candidate's score in the last round it was tried.
-            sel.rounds.iter().rev().find_map(|r| r.scored.iter().find(|s| s.name == c.name).map(|s| (r, s)))
-        })
-        .map(|(r, s)| Rejected {
-            effect: s.name.into(),
-            parameters: params_of(&s.effect),
-            score: Score {
-                delta_bic: s.delta_bic,
-                rel_improvement: s.rel_improvement,
-                n_params: s.n_params,
-                n_eff: r.n_eff,
-            },
-            reason: if s.passes { "passed, but the limit of findings was reached".into() } else { s.reason.clone() },
+            let (r, s) =
+                sel.rounds.iter().rev().find_map(|r| r.scored.iter().find(|s| s.name == c.name).map(|s| (r, s)))?;
+            Some(Rejected {
+                effect: s.name.into(),
+                parameters: params_of(&s.effect),
+                score: Score {
+                    delta_bic: s.delta_bic,
+                    rel_improvement: s.rel_improvement,
+                    n_params: s.n_params,
+                    n_eff: r.n_eff,
+                },
+                reason: if s.passes {
+                    "passed, but the limit of findings was reached".into()
+                } else {
+                    s.reason.clone()
+                },
+            })
         })
         .collect();
 
@@ -340,7 +347,8 @@ pub fn diagnose(
                  autocorrelation time of the residual, p = the effect's fitted parameters. A finding needs \
                  ΔBIC ≥ {} and a residual RMS reduction ≥ {:.0} % ({:.0} % for every later finding, {:.0} % once the \
                  residual RMS is below {}× the measurement noise estimated from the recording, noise_m); greedy forward selection, earlier effects \
-                 re-fitted jointly with each new candidate.{}",
+                 re-fitted jointly with each new candidate; an earlier finding that would no longer pass as a later \
+                 one once put back on the others (re-fitted without it) is taken out again and listed as rejected.{}",
                 k_long as f64 * ts,
                 opts.thresholds.min_delta_bic,
                 100.0 * opts.thresholds.min_rel_improvement,
@@ -403,6 +411,12 @@ fn check_input(model: &ModelFile, rec: &Recording) -> Result<f64, DiagnoseError>
         )));
     }
     Ok(model.ts)
+}
+
+impl Score {
+    fn of(c: &Chosen) -> Self {
+        Score { delta_bic: c.delta_bic, rel_improvement: c.rel_improvement, n_params: c.n_params, n_eff: c.n_eff }
+    }
 }
 
 fn params_of(e: &Effect) -> Vec<Parameter> {

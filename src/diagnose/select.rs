@@ -1,7 +1,8 @@
 //! Fitting candidates and choosing among them: each candidate's few parameters (plus the ARX gain)
 //! are fitted by PSO on the fit segment's k-step-ahead error; candidates are judged on the held-out
 //! validation segment by a BIC-like score and a minimum relative improvement; greedy forward
-//! selection adds the best passing candidate and re-tries the others on top of it.
+//! selection adds the best passing candidate and re-tries the others on top of it, and a backward
+//! step takes out an earlier finding that the later ones have made redundant.
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -405,11 +406,14 @@ pub fn fit_candidate(p: &Problem, stage: &Stage, c: &Candidate, round: usize) ->
     (joint, x)
 }
 
-/// The result of forward selection: the rounds, and the stages (0 = null, i = after the i-th
-/// finding, each jointly re-fitted).
+/// The result of forward selection: the rounds, the stages (0 = null, i = after the i-th
+/// finding, each jointly re-fitted), the findings in their order (`chosen[i]` took stage i to
+/// i + 1), and the effects taken out again.
 pub struct Selection {
     pub rounds: Vec<Round>,
     pub stages: Vec<Stage>,
+    pub chosen: Vec<Chosen>,
+    pub superseded: Vec<Superseded>,
 }
 
 /// Greedy forward selection over `cands`.
@@ -417,6 +421,7 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
     let mut stage = p.null_stage();
     let mut stages = vec![stage.clone()];
     let mut rounds = vec![];
+    let (mut chosen, mut superseded) = (vec![], vec![]);
     let mut left: Vec<&Candidate> = cands.iter().collect();
     while !left.is_empty() && stages.len() - 1 < th.max_findings {
         let r = rounds.len();
@@ -432,15 +437,7 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
                 }
             }
         }
-        let base_model = p.stage_model(&stage);
-        let base_val_sse = p.sse(&base_model, &p.val_idx);
-        let pred = p.predict_at(&base_model, &p.val_idx);
-        let mut e = vec![0.0; p.y.len()];
-        for (&i, v) in p.val_idx.iter().zip(pred) {
-            e[i] = p.y[i] - v;
-        }
-        let n_eff = effective_samples(&e, &p.val_idx);
-        let base_rms = (base_val_sse / p.val_idx.len().max(1) as f64).sqrt();
+        let Baseline { val_sse: base_val_sse, n_eff, rms: base_rms } = baseline(p, &stage);
         let scored: Vec<Scored> = left
             .par_iter()
             .map(|c| {
@@ -450,21 +447,8 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
                 let gain = joint.gain;
                 let val_sse = p.sse(&p.stage_model(&joint), &p.val_idx);
                 let k = c.params.len();
-                let ratio = if val_sse > 0.0 { base_val_sse / val_sse } else { f64::INFINITY };
-                let delta_bic = n_eff * ratio.ln() - k as f64 * n_eff.ln();
-                let rel_improvement = 1.0 - (1.0 / ratio).sqrt();
-                let mut reasons = vec![];
-                if delta_bic < th.min_delta_bic {
-                    reasons.push(format!("ΔBIC {delta_bic:.1} < {}", th.min_delta_bic));
-                }
-                let min_rel = th.min_rel_for(r, base_rms, p.ctx.noise);
-                if rel_improvement < min_rel {
-                    reasons.push(format!(
-                        "residual RMS reduced by {:.1} % < {:.0} %",
-                        100.0 * rel_improvement,
-                        100.0 * min_rel
-                    ));
-                }
+                let (delta_bic, rel_improvement) = worth(base_val_sse, val_sse, n_eff, k);
+                let mut reasons = short_of(th, r, base_rms, p.ctx.noise, delta_bic, rel_improvement);
                 if let Some(why) = plausible::implausible(p, &joint, &effect) {
                     reasons.push(why);
                 }
@@ -501,10 +485,148 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
         // Already jointly re-fitted inside `fit_candidate`.
         stage = s.joint.clone();
         stages.push(stage.clone());
+        chosen.push(Chosen {
+            name: s.name,
+            n_params: s.n_params,
+            delta_bic: s.delta_bic,
+            rel_improvement: s.rel_improvement,
+            n_eff: rounds[r].n_eff,
+        });
         let name = s.name;
         left.retain(|c| c.name != name);
+        // Backward step: an earlier finding that the new one made redundant is taken out (and not
+        // tried again), and the findings that stay are scored again in order.
+        while let Some((gone, without)) = weakest_superseded(p, &stage, th, r) {
+            progress(&format!("{} is explained by the later findings: taken out", gone.name));
+            stage = without;
+            chosen.retain(|c| c.name != gone.name);
+            superseded.push(gone);
+            (stages, chosen) = rescore_chain(p, &stages[0], &stage, r);
+        }
     }
-    Selection { rounds, stages }
+    Selection { rounds, stages, chosen, superseded }
+}
+
+/// A stage's validation residual: its SSE, effective sample count and RMS.
+struct Baseline {
+    val_sse: f64,
+    n_eff: f64,
+    rms: f64,
+}
+
+fn baseline(p: &Problem, s: &Stage) -> Baseline {
+    let m = p.stage_model(s);
+    let val_sse = p.sse(&m, &p.val_idx);
+    let mut e = vec![0.0; p.y.len()];
+    for (&i, v) in p.val_idx.iter().zip(p.predict_at(&m, &p.val_idx)) {
+        e[i] = p.y[i] - v;
+    }
+    let n_eff = effective_samples(&e, &p.val_idx);
+    let rms = (val_sse / p.val_idx.len().max(1) as f64).sqrt();
+    Baseline { val_sse, n_eff, rms }
+}
+
+/// What `k` added parameters that take the validation SSE from `base_val_sse` to `val_sse` are
+/// worth: (ΔBIC over `n_eff` effective samples, relative reduction of the residual RMS).
+fn worth(base_val_sse: f64, val_sse: f64, n_eff: f64, k: usize) -> (f64, f64) {
+    let ratio = if val_sse > 0.0 { base_val_sse / val_sse } else { f64::INFINITY };
+    (n_eff * ratio.ln() - k as f64 * n_eff.ln(), 1.0 - (1.0 / ratio).sqrt())
+}
+
+/// The thresholds a score of round `round` falls short of (empty when it passes).
+fn short_of(th: &Thresholds, round: usize, base_rms: f64, noise: f64, delta_bic: f64, rel: f64) -> Vec<String> {
+    let mut reasons = vec![];
+    if delta_bic < th.min_delta_bic {
+        reasons.push(format!("ΔBIC {delta_bic:.1} < {}", th.min_delta_bic));
+    }
+    let min_rel = th.min_rel_for(round, base_rms, noise);
+    if rel < min_rel {
+        reasons.push(format!("residual RMS reduced by {:.1} % < {:.0} %", 100.0 * rel, 100.0 * min_rel));
+    }
+    reasons
+}
+
+/// A finding of the selection, scored against the stage before it.
+#[derive(Clone, Debug)]
+pub struct Chosen {
+    pub name: &'static str,
+    pub n_params: usize,
+    pub delta_bic: f64,
+    pub rel_improvement: f64,
+    pub n_eff: f64,
+}
+
+/// An effect accepted in an earlier round and taken out once later findings explained it.
+#[derive(Clone, Debug)]
+pub struct Superseded {
+    pub name: &'static str,
+    /// Its effect as last fitted, in the stage it was taken out of.
+    pub effect: Effect,
+    /// What putting it back on the stage without it would be worth.
+    pub score: Chosen,
+    pub reason: String,
+}
+
+/// The earliest-found effect of `stage` (all but the newest are tried) that no longer earns its
+/// place: taken out, the rest re-fitted jointly, putting it back must pass the thresholds of a later
+/// finding. A dead time accepted first can be the part of a load change that a dead time can
+/// mimic; once the load change is found, the joint re-fit may shrink the delay to nothing. Of those
+/// that fail, the one worth least, with the stage without it.
+fn weakest_superseded(p: &Problem, stage: &Stage, th: &Thresholds, round: usize) -> Option<(Superseded, Stage)> {
+    let newest = stage.fitted.len().checked_sub(1)?;
+    let full_val_sse = p.sse(&p.stage_model(stage), &p.val_idx);
+    let by = stage.fitted[newest].0.name;
+    (0..newest)
+        .into_par_iter()
+        .filter_map(|j| {
+            let mut fitted = stage.fitted.clone();
+            let (c, x) = fitted.remove(j);
+            let reduced = Stage { effects: p.effects_of(&fitted), gain: stage.gain, fitted, fixed_base: None };
+            let reduced = p.refit_jointly(&reduced, seed_for(p.seed, c.name, round + 200));
+            let b = baseline(p, &reduced);
+            let k = c.params.len();
+            let (delta_bic, rel_improvement) = worth(b.val_sse, full_val_sse, b.n_eff, k);
+            let effect = c.build(&x, &p.ctx);
+            let mut reasons = short_of(th, round.max(1), b.rms, p.ctx.noise, delta_bic, rel_improvement);
+            if effect == c.build(&c.neutral, &p.ctx) {
+                reasons.push("re-fitted to no effect".into());
+            }
+            if reasons.is_empty() {
+                return None;
+            }
+            let score = Chosen { name: c.name, n_params: k, delta_bic, rel_improvement, n_eff: b.n_eff };
+            let reason = format!("accepted, then explained by {by}: put back on it, {}", reasons.join("; "));
+            Some((Superseded { name: c.name, effect, score, reason }, reduced))
+        })
+        .min_by(|a, b| a.0.score.delta_bic.total_cmp(&b.0.score.delta_bic))
+}
+
+/// The stages and scores of `full`'s findings in their order after one was taken out: stage i has
+/// the first i (jointly re-fitted; the last is `full`), each finding scored against the one before.
+fn rescore_chain(p: &Problem, null: &Stage, full: &Stage, round: usize) -> (Vec<Stage>, Vec<Chosen>) {
+    let mut stages = vec![null.clone()];
+    let mut chosen = vec![];
+    for m in 1..=full.fitted.len() {
+        let stage = if m == full.fitted.len() {
+            full.clone()
+        } else {
+            let fitted = full.fitted[..m].to_vec();
+            let s = Stage { effects: p.effects_of(&fitted), gain: full.gain, fitted, fixed_base: None };
+            p.refit_jointly(&s, seed_for(p.seed, "chain", round + 300 + m))
+        };
+        let b = baseline(p, stages.last().expect("null stage"));
+        let k = full.fitted[m - 1].0.params.len();
+        let (delta_bic, rel_improvement) = worth(b.val_sse, p.sse(&p.stage_model(&stage), &p.val_idx), b.n_eff, k);
+        chosen.push(Chosen {
+            name: full.fitted[m - 1].0.name,
+            n_params: k,
+            delta_bic,
+            rel_improvement,
+            n_eff: b.n_eff,
+        });
+        stages.push(stage);
+    }
+    (stages, chosen)
 }
 
 #[cfg(test)]
