@@ -42,6 +42,9 @@ struct Args {
     na: usize,
     #[arg(long, default_value_t = 3)]
     nb: usize,
+    /// Identify with A(1) held at 0 (the identification's default) instead of the proofs' free fit.
+    #[arg(long)]
+    integrator: bool,
     /// Natural frequency of the step-test PP controller, rad/s (the proofs use 20).
     #[arg(long, default_value_t = 20.0)]
     wn: f64,
@@ -135,7 +138,7 @@ fn main() {
     let a = Args::parse();
     let cfg = rig(a.rig);
     let mut pipeline = pipe::Pipeline::proofs(&cfg);
-    pipeline.ident = IdentConfig { na: a.na, nb: a.nb, ..pipeline.ident };
+    pipeline.ident = IdentConfig { na: a.na, nb: a.nb, integrator: a.integrator, ..pipeline.ident };
     pipeline.step_controller.poles = PoleSpec { wn: a.wn, ..pipeline.step_controller.poles };
     pipeline.warmup_s = a.warmup;
     if a.steps_mm.len() != 2 || !(0.0 < a.steps_mm[0] && a.steps_mm[0] < a.steps_mm[1]) {
@@ -179,8 +182,14 @@ fn main() {
         }
     };
     println!(
-        "rig {:?}, ARX na = {} nb = {}, {test} PP ζ = 1 ωn = {} rad/s after {} s of warm-up, horizon {} s",
-        a.rig, a.na, a.nb, a.wn, a.warmup, a.horizon
+        "rig {:?}, ARX na = {} nb = {}{}, {test} PP ζ = 1 ωn = {} rad/s after {} s of warm-up, horizon {} s",
+        a.rig,
+        a.na,
+        a.nb,
+        if a.integrator { " with A(1) = 0" } else { "" },
+        a.wn,
+        a.warmup,
+        a.horizon
     );
     let rows: Vec<String> = jobs
         .par_iter()

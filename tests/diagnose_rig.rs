@@ -16,7 +16,9 @@
 //! (stated at each test). One more test measures what the diagnosis sees of a play in the sensor's
 //! coupling, the dead band it widens; that is not the backlash proof, which is still missing. And
 //! one checks that a sine-tracking test names none of the dynamics one frequency cannot tell apart,
-//! one that the healthy rig's identification recordings give no finding.
+//! one that the healthy rig's identification recordings give no finding. Two run on models with
+//! A(1) held at 0 (the identification's default): the selection's backward step, and the friction
+//! charge a healthy rig can show there, traced to the rig's own seal friction.
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
@@ -321,6 +323,36 @@ fn a_finding_the_later_ones_explain_is_taken_out() {
     assert!(dead_time.score.delta_bic < 10.0, "dead_time put back is still worth ΔBIC {}", dead_time.score.delta_bic);
     let top = &d.findings[0];
     assert!((number(top, "at_s") - 18.0).abs() <= 3.2 && top.fit_after[1].rms_m < top.fit_before[1].rms_m);
+}
+
+/// What a healthy rig's friction charge is. On models identified with A(1) = 0 the richer pipeline
+/// names a small friction charge on seeds 6 and 10 of the healthy rig's 1–10: a pure charge (no
+/// kinetic or breakaway level) of 0.015–0.019 V·s, 3 mm of travel at the model's velocity gain.
+/// That is the rig's own seal friction, which the plain model lacks: on a flow-controlled cylinder
+/// a reversal must first swing the chamber pressures by twice the friction force, and a charge is
+/// how that lag looks from the command. The proof: the same seeds on the same rig without its dry
+/// friction (Coulomb, stiction and guide friction 0, model identified there) give no finding, and
+/// the friction candidate fits no charge there (0.0000 V·s on both; under 0.002 asserted).
+#[test]
+fn a_healthy_rigs_friction_charge_is_its_own_seal_friction() {
+    let seals = pipe::rig_config();
+    let dry_free = RigConfig { coulomb_n: 0.0, stiction_n: 0.0, guide_friction_coeff: 0.0, ..seals.clone() };
+    let mut pipeline = pipe::Pipeline::rich(&seals);
+    pipeline.ident.integrator = true;
+    for (seed, d) in diagnose_each_seed_with(&seals, &pipeline, &[6, 10], None) {
+        let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
+        assert_eq!(names, ["coulomb_friction"], "seed {seed}, with the rig's dry friction");
+        let (kinetic, charge) = (number(&d.findings[0], "kinetic_v"), number(&d.findings[0], "breakaway_charge_v_s"));
+        eprintln!("seed {seed}: kinetic {kinetic:.4} V, charge {charge:.4} V·s");
+        assert!(kinetic < 0.05 && charge > 0.005, "seed {seed}: kinetic {kinetic} V, charge {charge} V·s");
+    }
+    for (seed, d) in diagnose_each_seed_with(&dry_free, &pipeline, &[6, 10], None) {
+        let f: Vec<String> = d.findings.iter().map(|f| format!("{} {:?}", f.effect, f.score)).collect();
+        assert!(f.is_empty(), "seed {seed}, without dry friction: {f:?}");
+        let tried = d.rejected.iter().find(|r| r.effect == "coulomb_friction").expect("friction tried");
+        let charge = tried.parameters.iter().find(|p| p.name == "breakaway_charge_v_s").map_or(f64::NAN, |p| p.value);
+        assert!(charge < 0.002, "seed {seed}, without dry friction: the candidate still fits a charge of {charge} V·s");
+    }
 }
 
 /// The physics the supply-drift candidate rests on, checked on the rig itself: identified at a
