@@ -326,7 +326,8 @@ fn freed(marker: &std::path::Path) -> Vec<String> {
 
 /// FMI 2.0 (2.1.3): after fmi2Fatal "it is not possible to call any other function for any of the
 /// FMU instances". The importer then refuses every call on every instance of that FMU, and a new
-/// instance, by name, and frees none of them (fmi2FreeInstance is a call too). The same build,
+/// instance, by name, and frees none of them (fmi2FreeInstance is a call too); the FMU's version is
+/// the one read at load (the build logs a later fmi2GetVersion to the marker). The same build,
 /// stepped short of the fault, is freed as usual: the marker works.
 #[test]
 fn after_fmi2_fatal_no_instance_of_that_fmu_is_called_again() {
@@ -355,9 +356,11 @@ fn after_fmi2_fatal_no_instance_of_that_fmu_is_called_again() {
             assert!(e.to_string().contains("returned fmi2Fatal"), "{e}");
             assert!(!e.is_input_error(), "a runtime failure: {e}");
         }
+        // Read at load, not asked again.
+        assert_eq!(fmu.fmi_version(), "2.0");
     }
     drop(fmu);
-    assert_eq!(freed(&marker), Vec::<String>::new(), "no fmi2FreeInstance after fmi2Fatal");
+    assert_eq!(freed(&marker), Vec::<String>::new(), "no fmi2FreeInstance (nor fmi2GetVersion) after fmi2Fatal");
 
     let d = tmp();
     let (fmu, marker) = fatal_plant(d.path(), 3);

@@ -58,7 +58,19 @@ static int bad_state(Instance *c, const char *fn, int allowed_mask) {
 #define M_ANY (M_INST | M_INIT | M_STEP | M_TERM | (1 << ST_ERROR))
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+#if defined(FATAL_AT_STEP) && defined(FREE_MARKER)
+/* Test builds: set at the first fmi2Fatal; a later fmi2GetVersion is logged to the marker file. */
+static int fatal_returned = 0;
+const char *fmi2GetVersion(void) {
+    if (fatal_returned) {
+        FILE *marker = fopen(FREE_MARKER, "a");
+        if (marker) { fputs("fmi2GetVersion after fmi2Fatal\n", marker); fclose(marker); }
+    }
+    return fmi2Version;
+}
+#else
 const char *fmi2GetVersion(void) { return fmi2Version; }
+#endif
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]) {
     (void)n; (void)cat;
@@ -326,6 +338,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
     /* Test builds: stand in for an FMU whose computations broke (FMI 2.0's fmi2Fatal). */
     if (i->d.n_steps >= FATAL_AT_STEP) {
         LOG_ERROR(i, "fmi2DoStep: the model's memory is corrupted (a test build's fmi2Fatal)");
+#ifdef FREE_MARKER
+        fatal_returned = 1;
+#endif
         return fmi2Fatal;
     }
 #endif

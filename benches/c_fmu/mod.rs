@@ -95,7 +95,8 @@ pub fn build_fmu_with(
 
 /// [`build_fmu_with`] compiled with extra gcc arguments (test builds: `-DFATAL_AT_STEP=n` makes
 /// fmi2DoStep return fmi2Fatal from the n-th step on, `-DFREE_MARKER="\"path\""` appends each
-/// freed instance's name to `path`).
+/// freed instance's name to `path`, and with both, each fmi2GetVersion after the fmi2Fatal a line
+/// "fmi2GetVersion after fmi2Fatal").
 pub fn build_fmu_full(
     dir: &Path,
     model: (&str, &str, &str),

@@ -62,6 +62,8 @@ pub(crate) struct FmuShared {
     pub api: Api,
     pub resource_uri: String,
     pub source: PathBuf,
+    /// `fmi2GetVersion()`, read once at load: after an fmi2Fatal no FMU function may be called.
+    pub version: String,
     /// An instance returned fmi2Fatal: FMI 2.0 (2.1.3) then allows no further call to any instance
     /// of this FMU, fmi2FreeInstance included.
     pub fatal: std::sync::atomic::AtomicBool,
@@ -133,12 +135,20 @@ impl Fmu {
         let library = load_library(&id, &bin)?;
         let api = Api::resolve(&id, &library)?;
         let resource_uri = file_uri(&dir.path.join("resources"));
+        // SAFETY: resolved entry point; FMI requires a static NUL-terminated string.
+        let p = unsafe { (api.get_version)() };
+        let version = if p.is_null() {
+            String::new()
+        } else {
+            unsafe { std::ffi::CStr::from_ptr(p) }.to_string_lossy().into_owned()
+        };
         Ok(Fmu {
             shared: Arc::new(FmuShared {
                 info,
                 api,
                 resource_uri,
                 source: path.to_owned(),
+                version,
                 fatal: false.into(),
                 library: ManuallyDrop::new(library),
                 dir,
@@ -170,14 +180,9 @@ impl Fmu {
         &self.shared.source
     }
 
-    /// `fmi2GetVersion()` of the binary (expected "2.0").
-    pub fn fmi_version(&self) -> String {
-        // SAFETY: resolved entry point; FMI requires a static NUL-terminated string.
-        let p = unsafe { (self.shared.api.get_version)() };
-        if p.is_null() {
-            return String::new();
-        }
-        unsafe { std::ffi::CStr::from_ptr(p) }.to_string_lossy().into_owned()
+    /// `fmi2GetVersion()` of the binary (expected "2.0"), as read when it was loaded.
+    pub fn fmi_version(&self) -> &str {
+        &self.shared.version
     }
 
     /// Instantiates with default options (no debug logging).
