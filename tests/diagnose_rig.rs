@@ -18,7 +18,7 @@
 //! one checks that a sine-tracking test names none of the dynamics one frequency cannot tell apart,
 //! one that the healthy rig's identification recordings give no finding. Two run on models with
 //! A(1) held at 0 (the identification's default): the selection's backward step, and the friction
-//! charge a healthy rig can show there, traced to the rig's own seal friction.
+//! charge a healthy rig can show there, traced to the rig's dry friction.
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
@@ -305,7 +305,8 @@ fn rich_model_load_change_is_named_located_and_measured() {
 /// mimics part of the slower moves, is accepted first; once the load change is found beside it,
 /// the joint re-fit shrinks the delay to nothing (0.0000 s, and before the backward step it was
 /// still reported, with the ΔBIC of 44 it had had alone). It must be taken out, say so in its
-/// rejection, and leave the load change the only finding.
+/// rejection, and leave the load change the only finding. A one-seed pin of the case that showed
+/// the need; the free-fit proofs above never take the step.
 #[test]
 fn a_finding_the_later_ones_explain_is_taken_out() {
     let cfg = pipe::rig_config();
@@ -320,38 +321,57 @@ fn a_finding_the_later_ones_explain_is_taken_out() {
         "dead_time rejected for: {}",
         dead_time.reason
     );
+    let delay = dead_time.parameters.iter().find(|p| p.name == "delay_s").map_or(f64::NAN, |p| p.value);
+    assert!(delay < 0.001, "the dead time taken out was fitted at {delay} s beside the load change");
     assert!(dead_time.score.delta_bic < 10.0, "dead_time put back is still worth ΔBIC {}", dead_time.score.delta_bic);
+    // The chain after the drop: the one finding is judged against the model as given and gives
+    // the final model.
     let top = &d.findings[0];
+    assert_eq!(top.fit_before[1].rms_m, d.fit_given[1].rms_m, "rank 1 compared with the model as given");
+    assert_eq!(top.fit_after[1].rms_m, d.fit_final[1].rms_m, "the only finding makes the final model");
     assert!((number(top, "at_s") - 18.0).abs() <= 3.2 && top.fit_after[1].rms_m < top.fit_before[1].rms_m);
 }
 
 /// What a healthy rig's friction charge is. On models identified with A(1) = 0 the richer pipeline
-/// names a small friction charge on seeds 6 and 10 of the healthy rig's 1–10: a pure charge (no
-/// kinetic or breakaway level) of 0.015–0.019 V·s, 3 mm of travel at the model's velocity gain.
-/// That is the rig's own seal friction, which the plain model lacks: on a flow-controlled cylinder
-/// a reversal must first swing the chamber pressures by twice the friction force, and a charge is
-/// how that lag looks from the command. The proof: the same seeds on the same rig without its dry
-/// friction (Coulomb, stiction and guide friction 0, model identified there) give no finding, and
-/// the friction candidate fits no charge there (0.0000 V·s on both; under 0.002 asserted).
+/// names a small friction charge on seeds 6 and 10 of the healthy rig's 1–10 (0.019 and 0.015 V·s,
+/// 3.5 and 2.7 mm of travel at the model's velocity gain; the candidate has no kinetic level, and
+/// its breakaway level is fitted at 0). That follows the rig's dry friction (20 N Coulomb, 26 N
+/// stiction, the guides' 2 %), which the plain model lacks: on a flow-controlled cylinder a
+/// reversal must first swing the chamber pressures by twice the friction force, and from the
+/// command that lag looks like a charge. Checked on both seeds, the model identified on each rig:
+/// without the rig's dry friction the candidate fits no charge (0.0000 V·s; under 0.002 asserted)
+/// and nothing is named; with 20 N more Coulomb friction (about twice the kinetic friction) the
+/// charge is 2.1–2.3 times the healthy one (1.5–3 asserted); and on the healthy rig the friction
+/// charge, when named, is the only finding.
 #[test]
-fn a_healthy_rigs_friction_charge_is_its_own_seal_friction() {
+fn a_healthy_rigs_friction_charge_follows_its_dry_friction() {
     let seals = pipe::rig_config();
     let dry_free = RigConfig { coulomb_n: 0.0, stiction_n: 0.0, guide_friction_coeff: 0.0, ..seals.clone() };
     let mut pipeline = pipe::Pipeline::rich(&seals);
     pipeline.ident.integrator = true;
-    for (seed, d) in diagnose_each_seed_with(&seals, &pipeline, &[6, 10], None) {
-        let names: Vec<&str> = d.findings.iter().map(|f| f.effect.as_str()).collect();
-        assert_eq!(names, ["coulomb_friction"], "seed {seed}, with the rig's dry friction");
-        let (kinetic, charge) = (number(&d.findings[0], "kinetic_v"), number(&d.findings[0], "breakaway_charge_v_s"));
-        eprintln!("seed {seed}: kinetic {kinetic:.4} V, charge {charge:.4} V·s");
-        assert!(kinetic < 0.05 && charge > 0.005, "seed {seed}: kinetic {kinetic} V, charge {charge} V·s");
-    }
-    for (seed, d) in diagnose_each_seed_with(&dry_free, &pipeline, &[6, 10], None) {
-        let f: Vec<String> = d.findings.iter().map(|f| format!("{} {:?}", f.effect, f.score)).collect();
+    let seeds = [6, 10];
+    // The friction candidate's fitted charge, named or rejected.
+    let charge = |d: &epa::diagnose::Diagnosis| {
+        let found = d.findings.iter().find(|f| f.effect == "coulomb_friction").map(|f| &f.parameters);
+        let tried = d.rejected.iter().find(|r| r.effect == "coulomb_friction").map(|r| &r.parameters);
+        let params = found.or(tried).expect("friction tried");
+        params.iter().find(|p| p.name == "breakaway_charge_v_s").map_or(f64::NAN, |p| p.value)
+    };
+    let healthy = diagnose_each_seed_with(&seals, &pipeline, &seeds, None);
+    let more = diagnose_each_seed_with(&seals, &pipeline, &seeds, Some("coulomb_friction=20"));
+    let none = diagnose_each_seed_with(&dry_free, &pipeline, &seeds, None);
+    for ((&seed, (_, h)), ((_, m), (_, z))) in seeds.iter().zip(&healthy).zip(more.iter().zip(&none)) {
+        let (ch, cm, cz) = (charge(h), charge(m), charge(z));
+        let names: Vec<&str> = h.findings.iter().map(|f| f.effect.as_str()).collect();
+        eprintln!(
+            "seed {seed}: charge {cz:.4} V·s without dry friction, {ch:.4} healthy {names:?}, {cm:.4} with +20 N"
+        );
+        assert!(names.iter().all(|n| *n == "coulomb_friction"), "seed {seed}, healthy: findings {names:?}");
+        let f: Vec<String> = z.findings.iter().map(|f| format!("{} {:?}", f.effect, f.score)).collect();
         assert!(f.is_empty(), "seed {seed}, without dry friction: {f:?}");
-        let tried = d.rejected.iter().find(|r| r.effect == "coulomb_friction").expect("friction tried");
-        let charge = tried.parameters.iter().find(|p| p.name == "breakaway_charge_v_s").map_or(f64::NAN, |p| p.value);
-        assert!(charge < 0.002, "seed {seed}, without dry friction: the candidate still fits a charge of {charge} V·s");
+        assert!(cz < 0.002, "seed {seed}, without dry friction: the candidate still fits a charge of {cz} V·s");
+        assert!(ch > 0.005, "seed {seed}, healthy: charge {ch} V·s");
+        assert!((1.5..=3.0).contains(&(cm / ch)), "seed {seed}: +20 N takes the charge from {ch} to {cm} V·s");
     }
 }
 

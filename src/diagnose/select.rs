@@ -499,7 +499,6 @@ pub fn select(p: &Problem, cands: &[Candidate], th: &Thresholds, progress: &(dyn
         while let Some((gone, without)) = weakest_superseded(p, &stage, th, r) {
             progress(&format!("{} is explained by the later findings: taken out", gone.name));
             stage = without;
-            chosen.retain(|c| c.name != gone.name);
             superseded.push(gone);
             (stages, chosen) = rescore_chain(p, &stages[0], &stage, r);
         }
@@ -567,15 +566,17 @@ pub struct Superseded {
     pub reason: String,
 }
 
-/// The earliest-found effect of `stage` (all but the newest are tried) that no longer earns its
-/// place: taken out, the rest re-fitted jointly, putting it back must pass the thresholds of a later
-/// finding. A dead time accepted first can be the part of a load change that a dead time can
-/// mimic; once the load change is found, the joint re-fit may shrink the delay to nothing. Of those
-/// that fail, the one worth least, with the stage without it.
+/// The effect of `stage` (all but the newest are tried) that no longer earns its place: taken out,
+/// the rest re-fitted jointly, putting it back must pass the thresholds it passed when accepted at
+/// its rank (rank 1: ΔBIC and the first finding's improvement), or it was re-fitted to no effect.
+/// The bar is the one it cleared, not a later finding's higher one, so that of two real effects the
+/// first is not lost to the second's overlap. A dead time accepted first can be the part of a load
+/// change that a dead time can mimic; once the load change is found, the joint re-fit may shrink
+/// the delay to nothing. Of those that fail, the one worth least, with the stage without it. The
+/// plausibility rules are not asked again: the effect goes, it is not added.
 fn weakest_superseded(p: &Problem, stage: &Stage, th: &Thresholds, round: usize) -> Option<(Superseded, Stage)> {
     let newest = stage.fitted.len().checked_sub(1)?;
     let full_val_sse = p.sse(&p.stage_model(stage), &p.val_idx);
-    let by = stage.fitted[newest].0.name;
     (0..newest)
         .into_par_iter()
         .filter_map(|j| {
@@ -587,7 +588,7 @@ fn weakest_superseded(p: &Problem, stage: &Stage, th: &Thresholds, round: usize)
             let k = c.params.len();
             let (delta_bic, rel_improvement) = worth(b.val_sse, full_val_sse, b.n_eff, k);
             let effect = c.build(&x, &p.ctx);
-            let mut reasons = short_of(th, round.max(1), b.rms, p.ctx.noise, delta_bic, rel_improvement);
+            let mut reasons = short_of(th, j, b.rms, p.ctx.noise, delta_bic, rel_improvement);
             if effect == c.build(&c.neutral, &p.ctx) {
                 reasons.push("re-fitted to no effect".into());
             }
@@ -595,7 +596,12 @@ fn weakest_superseded(p: &Problem, stage: &Stage, th: &Thresholds, round: usize)
                 return None;
             }
             let score = Chosen { name: c.name, n_params: k, delta_bic, rel_improvement, n_eff: b.n_eff };
-            let reason = format!("accepted, then explained by {by}: put back on it, {}", reasons.join("; "));
+            let later: Vec<&str> = stage.fitted[j + 1..].iter().map(|(c, _)| c.name).collect();
+            let reason = format!(
+                "accepted, then explained by {}: put back on the model without it, {}",
+                later.join(" and "),
+                reasons.join("; ")
+            );
             Some((Superseded { name: c.name, effect, score, reason }, reduced))
         })
         .min_by(|a, b| a.0.score.delta_bic.total_cmp(&b.0.score.delta_bic))

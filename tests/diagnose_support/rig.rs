@@ -46,9 +46,9 @@ pub fn steps_sized(seed: u64, ts: f64, duration: f64, hold: f64, range: (f64, f6
 /// resonance) with three B taps (the valve's spool lag), so a clean rig leaves less to explain, and
 /// A fitted freely (`epa identify --free-arx`), as the proofs were calibrated. On models with A(1)
 /// held at 0 (the identification's default) 17 of the 21 proofs in diagnose_rig.rs that use this
-/// hold on every seed and 4 each miss one seed: a second finding beside the right one (2: the
-/// rig's own seal friction as a charge, an asymmetry), or the parameter 1–3 % outside its band
-/// (2). README, "The integrator".
+/// hold on every seed and 4 each miss one seed: a second finding beside the right one (2: a
+/// friction charge that follows the rig's own dry friction, an asymmetry), or the parameter 1–3 %
+/// outside its band (2). README, "The integrator".
 pub fn ident_config() -> IdentConfig {
     IdentConfig { na: 3, nb: 3, integrator: false, ..IdentConfig::default() }
 }
