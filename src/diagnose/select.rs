@@ -304,34 +304,6 @@ impl Problem<'_> {
         let (gain, _) = self.best_gain(&effects, s.gain, &self.fit_idx);
         Stage { effects, gain, fitted, fixed_base: None }
     }
-
-    /// Re-fit the found effects jointly (coordinate polish of all their parameters, gain in closed
-    /// form), so a later candidate is credited only with what the earlier ones cannot explain.
-    pub fn polish_stage(&self, s: &Stage) -> Stage {
-        if s.fitted.is_empty() {
-            return s.clone();
-        }
-        let bounds: Vec<(f64, f64)> =
-            s.fitted.iter().flat_map(|(c, _)| c.params.iter().map(|q| (q.lo, q.hi))).collect();
-        let mut x: Vec<f64> = s.fitted.iter().flat_map(|(_, v)| v.iter().copied()).collect();
-        let unflat = |x: &[f64]| {
-            let mut at = 0;
-            s.fitted
-                .iter()
-                .map(|(c, _)| {
-                    let n = c.params.len();
-                    at += n;
-                    (c.clone(), x[at - n..at].to_vec())
-                })
-                .collect::<Vec<_>>()
-        };
-        let f = |x: &[f64]| self.best_gain(&self.effects_of(&unflat(x)), s.gain, &self.fit_idx).1;
-        polish(&bounds, &mut x, 8, &f);
-        let fitted = unflat(&x);
-        let effects = self.effects_of(&fitted);
-        let (gain, _) = self.best_gain(&effects, s.gain, &self.fit_idx);
-        Stage { effects, gain, fitted, fixed_base: None }
-    }
 }
 
 /// A candidate fitted on top of a stage and scored on validation data.
