@@ -186,6 +186,7 @@ fn rig_server_faults_stop_the_valve_with_exit_code_1() {
                 pace,
                 "--out",
                 out.to_str().unwrap(),
+                "--overwrite", // a stalled machine's run is repeated into the same file
             ]);
             let log = server.finish();
             let stale_at = Recording::read_csv(&out)
@@ -299,6 +300,28 @@ fn sigterm_sends_null_and_sigkill_loses_at_most_100_ms() {
             assert!(rec.len() + 10 >= computed && rec.len() <= computed, "{} rows, {computed} ticks", rec.len());
         }
     }
+}
+
+/// A recording is streamed into place, so an existing one would be truncated as the run starts:
+/// it is refused (exit 2, before the rig moves), the file and no sidecar written; `--overwrite`
+/// replaces it.
+#[test]
+fn an_existing_recording_is_kept_unless_overwrite_is_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_rig_model(dir.path());
+    let out = dir.path().join("rec.csv");
+    std::fs::write(&out, "yesterday's run on the rig\n").unwrap();
+    let (m, o) = (model.to_str().unwrap(), out.to_str().unwrap());
+    let args =
+        ["--native", m, "--backend", "sim", "--steps", "0.25@0,0.3@0.2", "--duration", "1", "--fast", "--out", o];
+    let r = daq(&args);
+    assert_eq!(r.status.code(), Some(2), "{}", stderr(&r));
+    assert!(stderr(&r).contains("rec.csv") && stderr(&r).contains("--overwrite"), "{}", stderr(&r));
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "yesterday's run on the rig\n", "the old recording is kept");
+    assert!(!epa::daq::timing_path(&out).exists(), "no sidecar for a run that did not happen");
+    let r = daq(&[&args[..], &["--overwrite"]].concat());
+    assert!(r.status.success(), "{}", stderr(&r));
+    assert_eq!(Recording::read_csv(&out).unwrap().len(), 100, "1 s at Ts = 0.01 s");
 }
 
 #[test]

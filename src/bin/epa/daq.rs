@@ -112,9 +112,14 @@ pub struct Args {
     #[arg(long)]
     pub fast: bool,
 
-    /// The recording (CSV).
+    /// The recording (CSV), streamed as the run goes. An existing file is refused unless
+    /// --overwrite is given: a run on the rig cannot be repeated.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
+
+    /// Replace an existing --out recording (and its timing sidecar).
+    #[arg(long)]
+    pub overwrite: bool,
 
     /// After a fault: stop, or wait (hold null, keep recording).
     #[arg(long, default_value = "stop", value_parser = ["stop", "wait"])]
@@ -287,6 +292,14 @@ fn build_controller(args: &Args) -> Result<(Box<dyn LoopController>, Option<f64>
 
 pub fn run(args: Args) -> CliResult {
     crate::cli::output_file("--out", &args.out)?;
+    // The recording is streamed into place (a fault or a kill keeps what was recorded), so unlike
+    // the other verbs' outputs an existing one would be truncated at the start: refuse it.
+    if !args.overwrite && std::fs::metadata(&args.out).is_ok_and(|m| m.is_file() && m.len() > 0) {
+        return Err(CliError::input(anyhow!(
+            "--out {}: a recording is already there; give another file, or --overwrite to replace it",
+            args.out.display()
+        )));
+    }
     let profile = match (&args.profile, &args.steps) {
         (Some(p), _) => Profile::read_file(p),
         (None, Some(s)) => Profile::parse_steps(s),
