@@ -7,7 +7,7 @@ use serde_json::{json, Map};
 
 use super::locate::{self, concentrated, pct, regime_sentence, Labels, Regime};
 use super::plausible::{self, STOP_HOLD_S};
-use super::select::{Problem, Stage};
+use super::problem::{Problem, Stage};
 use super::{capitalise, Evidence, GainRefit, HeldOutFit, Localisation, Parameter};
 use crate::model::augmented::Effect;
 

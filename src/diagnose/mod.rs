@@ -5,7 +5,7 @@
 //! 1. **Locate** ([`locate`]): k-step-ahead residuals of the model at a short and a long horizon
 //!    (0.1 s and 0.5 s by default: the plant is nearly an integrator, so free run is shown but not
 //!    judged), and where their energy concentrates — time windows, regimes, drift, lag structure.
-//! 2. **Fit** ([`select`]): every effect of the library ([`candidates`], the §7 vocabulary) is fitted
+//! 2. **Fit** ([`problem`], [`select`]): every effect of the library ([`candidates`], the §7 vocabulary) is fitted
 //!    by PSO on the fit segment (alternate blocks of the recording), together with the ARX gain;
 //!    the null hypothesis is the model with only its gain re-fitted.
 //! 3. **Judge** on the validation blocks: ΔBIC with the effective number of independent residuals,
@@ -21,6 +21,7 @@ pub mod document;
 pub mod evidence;
 pub mod locate;
 pub mod plausible;
+pub mod problem;
 pub mod report;
 pub mod search;
 pub mod select;
@@ -35,8 +36,9 @@ pub use document::{
     Criterion, Diagnosis, Evidence, Finding, GainRefit, HeldOutFit, Localisation, Parameter, Rejected, Score,
     DIAGNOSIS_FORMAT, DIAGNOSIS_VERSION,
 };
+use problem::{Problem, Stage};
+use select::Chosen;
 pub use select::Thresholds;
-use select::{Chosen, Problem, Stage};
 
 /// Shortest recording that can be judged, s (fit and validation blocks need several steps).
 pub const MIN_DURATION_S: f64 = 8.0;

@@ -4,7 +4,7 @@
 //! the recording before it agrees with, a delay or spring read off a recording of one
 //! frequency). A candidate that fails one is rejected with the reason.
 
-use super::select::{Problem, Stage};
+use super::problem::{Problem, Stage};
 use crate::model::augmented::Effect;
 use crate::model::Hammerstein;
 
@@ -237,7 +237,7 @@ fn own_mode_rad_s(base: &Hammerstein, ts: f64) -> Option<f64> {
 mod tests {
     use super::*;
     use crate::diagnose::candidates::Context;
-    use crate::diagnose::select::{Problem, Stage};
+    use crate::diagnose::problem::{Problem, Stage};
     use crate::model::augmented::AugmentedModel;
     use crate::model::{Arx, DeadZone};
     use nalgebra::Complex;

@@ -3,7 +3,7 @@
 //! residual against the regime that gave each effect away).
 
 use super::locate::{self, Labels};
-use super::select::{Problem, Stage};
+use super::problem::{Problem, Stage};
 use super::{Diagnosis, Finding, Localisation};
 use crate::model::augmented::AugmentedModel;
 use crate::plot::Chart;
