@@ -65,6 +65,9 @@ struct Args {
     /// With `--sine`: a square wave of that amplitude and frequency instead.
     #[arg(long, requires = "sine")]
     square: bool,
+    /// With `--sine`: its centre in mm (default mid-stroke, 250).
+    #[arg(long, requires = "sine", default_value_t = 250.0)]
+    centre_mm: f64,
     /// Only these candidates (§7 names, comma-separated); all when empty.
     #[arg(long, value_delimiter = ',')]
     candidates: Vec<String>,
@@ -152,6 +155,7 @@ fn main() {
         [amp, hz] if amp > 0.0 && amp <= 200.0 && hz > 0.0 && hz <= 0.1 / cfg.ts => {
             pipeline.sine = Some((1e-3 * amp, hz));
             pipeline.square = a.square;
+            pipeline.centre_m = 1e-3 * a.centre_mm;
         }
         _ => {
             eprintln!(

@@ -88,6 +88,8 @@ pub struct Pipeline {
     pub sine: Option<(f64, f64)>,
     /// The periodic reference is a square wave (same amplitude and frequency) instead of a sine.
     pub square: bool,
+    /// The periodic reference's centre, m (0.25: mid-stroke).
+    pub centre_m: f64,
 }
 
 impl Pipeline {
@@ -100,6 +102,7 @@ impl Pipeline {
             step_range_m: STEP_RANGE_M,
             sine: None,
             square: false,
+            centre_m: 0.25,
         }
     }
 
@@ -135,7 +138,7 @@ impl Pipeline {
                         s
                     }
                 };
-                (0..n).map(|k| 0.25 + amp * wave(hz * k as f64 * ts)).collect()
+                (0..n).map(|k| self.centre_m + amp * wave(hz * k as f64 * ts)).collect()
             }
         }
     }
