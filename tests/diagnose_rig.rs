@@ -16,9 +16,10 @@
 //! (stated at each test). One more test measures what the diagnosis sees of a play in the sensor's
 //! coupling, the dead band it widens; that is not the backlash proof, which is still missing. And
 //! one checks that a sine-tracking test names none of the dynamics one frequency cannot tell apart,
-//! one that the healthy rig's identification recordings give no finding. Two run on models with
-//! A(1) held at 0 (the identification's default): the selection's backward step, and the friction
-//! charge a healthy rig can show there, traced to the rig's dry friction.
+//! one that the healthy rig's identification recordings give no finding. Three run on models with
+//! A(1) held at 0 (the identification's default): the selection's backward step, the friction
+//! charge a healthy rig can show there (traced to the rig's dry friction), and how that charge
+//! shrinks toward the stroke's ends, where a play's would not.
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
@@ -61,6 +62,14 @@ fn diagnose_each_seed_with(
 /// A finding's parameter or derived number `name` (NaN when it has none).
 fn number(f: &epa::diagnose::Finding, name: &str) -> f64 {
     f.parameters.iter().chain(&f.derived).find(|p| p.name == name).map_or(f64::NAN, |p| p.value)
+}
+
+/// The friction candidate's fitted breakaway charge (V·s), whether it was named or rejected.
+fn friction_charge(d: &epa::diagnose::Diagnosis) -> f64 {
+    let found = d.findings.iter().find(|f| f.effect == "coulomb_friction").map(|f| &f.parameters);
+    let tried = d.rejected.iter().find(|r| r.effect == "coulomb_friction").map(|r| &r.parameters);
+    let params = found.or(tried).expect("friction tried");
+    params.iter().find(|p| p.name == "breakaway_charge_v_s").map_or(f64::NAN, |p| p.value)
 }
 
 /// `name` of the top finding when that is Coulomb friction (NaN otherwise).
@@ -350,13 +359,7 @@ fn a_healthy_rigs_friction_charge_follows_its_dry_friction() {
     let mut pipeline = pipe::Pipeline::rich(&seals);
     pipeline.ident.integrator = true;
     let seeds = [6, 10];
-    // The friction candidate's fitted charge, named or rejected.
-    let charge = |d: &epa::diagnose::Diagnosis| {
-        let found = d.findings.iter().find(|f| f.effect == "coulomb_friction").map(|f| &f.parameters);
-        let tried = d.rejected.iter().find(|r| r.effect == "coulomb_friction").map(|r| &r.parameters);
-        let params = found.or(tried).expect("friction tried");
-        params.iter().find(|p| p.name == "breakaway_charge_v_s").map_or(f64::NAN, |p| p.value)
-    };
+    let charge = friction_charge;
     let healthy = diagnose_each_seed_with(&seals, &pipeline, &seeds, None);
     let more = diagnose_each_seed_with(&seals, &pipeline, &seeds, Some("coulomb_friction=20"));
     let none = diagnose_each_seed_with(&dry_free, &pipeline, &seeds, None);
@@ -632,6 +635,40 @@ fn a_square_wave_test_names_no_end_stop_at_its_levels() {
         assert!(!names.contains(&"end_stop"), "seed {seed}: an end stop named at the square wave's levels");
         let r = d.rejected.iter().find(|r| r.effect == "end_stop").expect("every candidate is scored");
         assert!(r.reason.contains("s or more"), "seed {seed}: end stop rejected for {}", r.reason);
+    }
+}
+
+/// Where a play and the seals' band part (docs/diagnosis-on-the-rig.md, "Where they part"): a
+/// friction charge is the flow that swings the chambers' force by twice the friction, so it follows
+/// the chambers' compliance at the reversal, 1/(A_a/V_a + A_b/V_b), which on the rig's geometry is
+/// 0.84 of mid-stroke's for reversals at 0.12/0.18 m and 0.47 at 0.03/0.09 m; a play is the same
+/// everywhere. Checked on the healthy rig (integrator models, the richer pipeline, a ±30 mm 0.3 Hz
+/// sine, the friction candidate only): the fitted charge falls as the sine moves from 250 to 150
+/// to 60 mm, and about 60 mm it is under half of mid-stroke's on each of seeds 1–3 (0.21–0.35
+/// today; 0.78–0.83 about 150 mm).
+#[test]
+fn the_seals_band_shrinks_toward_the_stroke_ends() {
+    let cfg = pipe::rig_config();
+    let centres = [0.25, 0.15, 0.06];
+    let jobs: Vec<(u64, f64)> = SEEDS.iter().flat_map(|&s| centres.map(|c| (s, c))).collect();
+    let charges: Vec<(u64, f64, f64)> = jobs
+        .par_iter()
+        .map(|&(seed, centre_m)| {
+            let mut pipeline = pipe::Pipeline { sine: Some((0.03, 0.3)), centre_m, ..pipe::Pipeline::rich(&cfg) };
+            pipeline.ident.integrator = true;
+            let case = pipe::record_with(&cfg, &Effects::none(), seed, &pipeline);
+            let opts =
+                epa::diagnose::Options { seed, candidates: vec!["coulomb_friction".into()], ..Default::default() };
+            let d = epa::diagnose::diagnose(&case.model, &case.steps, &opts, &|_| {}).expect("diagnosis").diagnosis;
+            (seed, centre_m, friction_charge(&d))
+        })
+        .collect();
+    for seed in SEEDS {
+        let at = |c: f64| charges.iter().find(|x| x.0 == seed && x.1 == c).map_or(f64::NAN, |x| x.2);
+        let (mid, off, end) = (at(0.25), at(0.15), at(0.06));
+        eprintln!("seed {seed}: charge {mid:.4} V·s about 250 mm, {off:.4} about 150 mm, {end:.4} about 60 mm");
+        assert!(mid > off && off > end, "seed {seed}: {mid} / {off} / {end} V·s do not fall toward the end");
+        assert!(end < 0.5 * mid, "seed {seed}: {end} V·s about 60 mm against {mid} at mid-stroke");
     }
 }
 
