@@ -58,7 +58,7 @@ struct Args {
     /// Step sizes of the step test, mm (the proofs use 30,120).
     #[arg(long, value_delimiter = ',', default_value = "30,120")]
     steps_mm: Vec<f64>,
-    /// A sine reference instead of the steps: AMPLITUDE_MM,FREQUENCY_HZ about 250 mm (slow
+    /// A sine reference instead of the steps: AMPLITUDE_MM,FREQUENCY_HZ about --centre-mm (slow
     /// reversals, which a play needs and a step test lacks; not what the proofs use).
     #[arg(long, value_delimiter = ',', conflicts_with = "steps_mm")]
     sine: Vec<f64>,
@@ -152,16 +152,25 @@ fn main() {
     match a.sine[..] {
         [] => {}
         // Up to a tenth of the sampling rate: a sine the sampled reference still draws.
-        [amp, hz] if amp > 0.0 && amp <= 200.0 && hz > 0.0 && hz <= 0.1 / cfg.ts => {
+        [amp, hz]
+            if amp > 0.0
+                && a.centre_mm - amp > 0.0
+                && a.centre_mm + amp < 1e3 * cfg.stroke_m
+                && hz > 0.0
+                && hz <= 0.1 / cfg.ts =>
+        {
             pipeline.sine = Some((1e-3 * amp, hz));
             pipeline.square = a.square;
             pipeline.centre_m = 1e-3 * a.centre_mm;
         }
         _ => {
             eprintln!(
-                "--sine: expected AMPLITUDE_MM,FREQUENCY_HZ with 0 < AMPLITUDE_MM <= 200 and 0 < FREQUENCY_HZ <= {} (got {:?})",
+                "--sine: expected AMPLITUDE_MM,FREQUENCY_HZ with the sine inside the stroke (0 < --centre-mm ± \
+                 AMPLITUDE_MM < {} mm) and 0 < FREQUENCY_HZ <= {} (got {:?} about {} mm)",
+                1e3 * cfg.stroke_m,
                 0.1 / cfg.ts,
-                a.sine
+                a.sine,
+                a.centre_mm
             );
             std::process::exit(2);
         }

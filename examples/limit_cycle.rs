@@ -9,7 +9,9 @@
 //! design (measured on the free fit): `-- 1 0 base.viscous_n_s_per_m=100 spec.poles.wn=10
 //! spec.comp.lc=0.6 spec.comp.e_se=0.03 ident.integrator=false`.
 //!
-//! What it showed (README, "Against the paper"): the limit cycle is the linear loop's instability
+//! What it showed on the free fit with the earlier design (ωn = 9.5; README, "Against the paper";
+//! with today's defaults every closed-loop pole above lies inside the unit circle and the margin
+//! against ARX(5,3,1) at 3.1 kg is 0.056): the limit cycle is the linear loop's instability
 //! against dynamics the ARX(3,1,1) misses (ARX(4,2,1)/(5,3,1) of the same recordings put a closed-
 //! loop pole at |z| ≈ 1.6 near 16 Hz at 3.1 kg, 1.3 at 8.2 kg, none at 23.5 kg), bounded by the
 //! ±5 V clip: it persists on a slow ramp (no large error), in PP mode, with zero noise or a faster

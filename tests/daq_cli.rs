@@ -303,25 +303,30 @@ fn sigterm_sends_null_and_sigkill_loses_at_most_100_ms() {
 }
 
 /// A recording is streamed into place, so an existing one would be truncated as the run starts:
-/// it is refused (exit 2, before the rig moves), the file and no sidecar written; `--overwrite`
-/// replaces it.
+/// it is refused, empty or not (exit 2, before the rig moves), the file and its sidecar left as
+/// they were; `--overwrite` replaces both.
 #[test]
 fn an_existing_recording_is_kept_unless_overwrite_is_given() {
     let dir = tempfile::tempdir().unwrap();
     let model = write_rig_model(dir.path());
     let out = dir.path().join("rec.csv");
-    std::fs::write(&out, "yesterday's run on the rig\n").unwrap();
+    let sidecar = epa::daq::timing_path(&out);
     let (m, o) = (model.to_str().unwrap(), out.to_str().unwrap());
     let args =
         ["--native", m, "--backend", "sim", "--steps", "0.25@0,0.3@0.2", "--duration", "1", "--fast", "--out", o];
-    let r = daq(&args);
-    assert_eq!(r.status.code(), Some(2), "{}", stderr(&r));
-    assert!(stderr(&r).contains("rec.csv") && stderr(&r).contains("--overwrite"), "{}", stderr(&r));
-    assert_eq!(std::fs::read_to_string(&out).unwrap(), "yesterday's run on the rig\n", "the old recording is kept");
-    assert!(!epa::daq::timing_path(&out).exists(), "no sidecar for a run that did not happen");
+    for old in ["yesterday's run on the rig\n", ""] {
+        std::fs::write(&out, old).unwrap();
+        std::fs::write(&sidecar, "{\"yesterday\": true}\n").unwrap();
+        let r = daq(&args);
+        assert_eq!(r.status.code(), Some(2), "{old:?}: {}", stderr(&r));
+        assert!(stderr(&r).contains("rec.csv") && stderr(&r).contains("--overwrite"), "{}", stderr(&r));
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), old, "the old recording is kept");
+        assert_eq!(std::fs::read_to_string(&sidecar).unwrap(), "{\"yesterday\": true}\n", "and its sidecar");
+    }
     let r = daq(&[&args[..], &["--overwrite"]].concat());
     assert!(r.status.success(), "{}", stderr(&r));
     assert_eq!(Recording::read_csv(&out).unwrap().len(), 100, "1 s at Ts = 0.01 s");
+    assert_eq!(timing_json(&out)["completed"], true, "the sidecar is the new run's");
 }
 
 #[test]

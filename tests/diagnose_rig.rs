@@ -19,7 +19,7 @@
 //! one that the healthy rig's identification recordings give no finding. Three run on models with
 //! A(1) held at 0 (the identification's default): the selection's backward step, the friction
 //! charge a healthy rig can show there (traced to the rig's dry friction), and how that charge
-//! shrinks toward the stroke's ends, where a play's would not.
+//! shrinks toward the stroke's ends on the healthy rig (a play's would not; not yet tested).
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
@@ -638,18 +638,19 @@ fn a_square_wave_test_names_no_end_stop_at_its_levels() {
     }
 }
 
-/// Where a play and the seals' band part (docs/diagnosis-on-the-rig.md, "Where they part"): a
-/// friction charge is the flow that swings the chambers' force by twice the friction, so it follows
-/// the chambers' compliance at the reversal, 1/(A_a/V_a + A_b/V_b), which on the rig's geometry is
-/// 0.84 of mid-stroke's for reversals at 0.12/0.18 m and 0.47 at 0.03/0.09 m; a play is the same
-/// everywhere. Checked on the healthy rig (integrator models, the richer pipeline, a ±30 mm 0.3 Hz
+/// The seals' band along the stroke, on the healthy rig: the groundwork for telling a play from it
+/// (docs/diagnosis-on-the-rig.md, "Where they part"; no play is run here). A friction charge is the
+/// flow that swings the chambers' force by twice the friction, so it follows the chambers'
+/// compliance at the reversal, 1/(A_a/V_a + A_b/V_b), which on the rig's geometry is 0.84 of
+/// mid-stroke's for reversals at 0.12/0.18 m, 0.47 at 0.03/0.09 m and 0.49 at 0.41/0.47 m; a play
+/// would be the same everywhere. Checked on integrator models (the richer pipeline, a ±30 mm 0.3 Hz
 /// sine, the friction candidate only): the fitted charge falls as the sine moves from 250 to 150
-/// to 60 mm, and about 60 mm it is under half of mid-stroke's on each of seeds 1–3 (0.21–0.35
-/// today; 0.78–0.83 about 150 mm).
+/// to 60 mm, and about 60 mm and about 440 mm it is under half of mid-stroke's on each of seeds 1–3
+/// (0.21–0.35 and 0.28–0.33 today; 0.78–0.83 about 150 mm): steeper than the compliance.
 #[test]
 fn the_seals_band_shrinks_toward_the_stroke_ends() {
     let cfg = pipe::rig_config();
-    let centres = [0.25, 0.15, 0.06];
+    let centres = [0.25, 0.15, 0.06, 0.44];
     let jobs: Vec<(u64, f64)> = SEEDS.iter().flat_map(|&s| centres.map(|c| (s, c))).collect();
     let charges: Vec<(u64, f64, f64)> = jobs
         .par_iter()
@@ -665,10 +666,14 @@ fn the_seals_band_shrinks_toward_the_stroke_ends() {
         .collect();
     for seed in SEEDS {
         let at = |c: f64| charges.iter().find(|x| x.0 == seed && x.1 == c).map_or(f64::NAN, |x| x.2);
-        let (mid, off, end) = (at(0.25), at(0.15), at(0.06));
-        eprintln!("seed {seed}: charge {mid:.4} V·s about 250 mm, {off:.4} about 150 mm, {end:.4} about 60 mm");
+        let (mid, off, end, rod_end) = (at(0.25), at(0.15), at(0.06), at(0.44));
+        eprintln!(
+            "seed {seed}: charge {mid:.4} V·s about 250 mm, {off:.4} about 150 mm, {end:.4} about 60 mm, \
+             {rod_end:.4} about 440 mm"
+        );
         assert!(mid > off && off > end, "seed {seed}: {mid} / {off} / {end} V·s do not fall toward the end");
         assert!(end < 0.5 * mid, "seed {seed}: {end} V·s about 60 mm against {mid} at mid-stroke");
+        assert!(rod_end < 0.5 * mid, "seed {seed}: {rod_end} V·s about 440 mm against {mid} at mid-stroke");
     }
 }
 

@@ -82,7 +82,7 @@ pub struct Pipeline {
     pub warmup_s: f64,
     /// Step sizes of the step test, m.
     pub step_range_m: (f64, f64),
-    /// Instead of the steps, a sine about 0.25 m: (amplitude m, frequency Hz). Not for the proofs:
+    /// Instead of the steps, a sine about `centre_m`: (amplitude m, frequency Hz). Not for the proofs:
     /// what a play needs, slow reversals, which a step test lacks (`diagnose_explore --sine`, and
     /// the test of what the diagnosis sees of a sensor play).
     pub sine: Option<(f64, f64)>,

@@ -293,8 +293,9 @@ fn build_controller(args: &Args) -> Result<(Box<dyn LoopController>, Option<f64>
 pub fn run(args: Args) -> CliResult {
     crate::cli::output_file("--out", &args.out)?;
     // The recording is streamed into place (a fault or a kill keeps what was recorded), so unlike
-    // the other verbs' outputs an existing one would be truncated at the start: refuse it.
-    if !args.overwrite && std::fs::metadata(&args.out).is_ok_and(|m| m.is_file() && m.len() > 0) {
+    // the other verbs' outputs an existing one would be truncated at the start: refuse it. Only
+    // regular files: /dev/stdout, a FIFO or a device is written through as before.
+    if !args.overwrite && std::fs::metadata(&args.out).is_ok_and(|m| m.is_file()) {
         return Err(CliError::input(anyhow!(
             "--out {}: a recording is already there; give another file, or --overwrite to replace it",
             args.out.display()
