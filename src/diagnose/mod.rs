@@ -12,7 +12,7 @@
 //!    and a minimum relative RMS improvement; the fitted effect must also be the physics it names
 //!    ([`plausible`]). Greedy forward selection: accept the best passing candidate, re-fit the
 //!    others on top of it, repeat; after each acceptance, an earlier finding that the later ones
-//!    now explain (put back, it would no longer pass as a later finding) is taken out again.
+//!    now explain (put back, it fails the thresholds it cleared at its rank) is taken out again.
 //! 4. **Explain** ([`evidence`], [`report`]): parameters in SI units, evidence in words and numbers,
 //!    `diagnosis.json`, the augmented model file, `report.html`, and a plain-language summary.
 
@@ -349,8 +349,9 @@ pub fn diagnose(
                  autocorrelation time of the residual, p = the effect's fitted parameters. A finding needs \
                  ΔBIC ≥ {} and a residual RMS reduction ≥ {:.0} % ({:.0} % for every later finding, {:.0} % once the \
                  residual RMS is below {}× the measurement noise estimated from the recording, noise_m); greedy forward selection, earlier effects \
-                 re-fitted jointly with each new candidate; an earlier finding that would no longer pass as a later \
-                 one once put back on the others (re-fitted without it) is taken out again and listed as rejected.{}",
+                 re-fitted jointly with each new candidate; an earlier finding that, put back on the others \
+                 (re-fitted without it), fails the thresholds it cleared at its rank, or was re-fitted to no effect, is \
+                 taken out again and listed as rejected.{}",
                 k_long as f64 * ts,
                 opts.thresholds.min_delta_bic,
                 100.0 * opts.thresholds.min_rel_improvement,
