@@ -26,8 +26,32 @@ pub struct Recorder {
 }
 
 impl Recorder {
+    /// Creates the recording, replacing a file already at `path`.
     pub fn create(path: &Path, ts: f64) -> Result<Self, DaqError> {
         let f = File::create(path).map_err(|e| DaqError::Io(format!("{}: cannot create: {e}", path.display())))?;
+        Self::start(f, path, ts)
+    }
+
+    /// Creates the recording, refusing (an input error) a regular file already at `path`: a run on
+    /// the rig cannot be repeated. The check and the create are one step (`O_EXCL`), so a file that
+    /// appears after a caller's own check is not truncated either. What exists and is not a regular
+    /// file (/dev/stdout, a FIFO, a device) is written through.
+    pub fn create_new(path: &Path, ts: f64) -> Result<Self, DaqError> {
+        let io = |e: std::io::Error| DaqError::Io(format!("{}: cannot create: {e}", path.display()));
+        let f = match File::options().write(true).create_new(true).open(path) {
+            Ok(f) => f,
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                if std::fs::metadata(path).map_err(io)?.is_file() {
+                    return Err(DaqError::Input(format!("{}: a recording is already there", path.display())));
+                }
+                File::options().write(true).open(path).map_err(io)?
+            }
+            Err(e) => return Err(io(e)),
+        };
+        Self::start(f, path, ts)
+    }
+
+    fn start(f: File, path: &Path, ts: f64) -> Result<Self, DaqError> {
         let mut w = BufWriter::new(f);
         let flush_every = ((MAX_LOSS_S / ts).floor() as u64).clamp(1, MAX_FLUSH_PERIODS);
         writeln!(w, "time,r,u,y,status").map_err(|e| DaqError::Io(format!("{}: {e}", path.display())))?;
@@ -65,4 +89,31 @@ impl Recorder {
 /// The sidecar path: `rec.csv` → `rec.timing.json`.
 pub fn timing_path(recording: &Path) -> PathBuf {
     recording.with_extension("timing.json")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn create_new_keeps_an_existing_recording_and_writes_through_a_device() {
+        let dir = tempfile::tempdir().unwrap();
+        let old = dir.path().join("run.csv");
+        std::fs::write(&old, "time,r,u,y,status\n0,0,0,0.1,ok\n").unwrap();
+        match Recorder::create_new(&old, 0.01) {
+            Err(DaqError::Input(m)) => assert!(m.contains("run.csv") && m.contains("already there"), "{m}"),
+            Err(e) => panic!("expected an input error, got {e}"),
+            Ok(_) => panic!("an existing recording was opened for writing"),
+        }
+        assert_eq!(std::fs::read_to_string(&old).unwrap(), "time,r,u,y,status\n0,0,0,0.1,ok\n");
+
+        let fresh = dir.path().join("new.csv");
+        let mut rec = Recorder::create_new(&fresh, 0.01).unwrap();
+        rec.row(0.0, 0.1, 0.5, 0.1, "ok").unwrap();
+        rec.flush().unwrap();
+        assert_eq!(std::fs::read_to_string(&fresh).unwrap(), "time,r,u,y,status\n0,0.1,0.5,0.1,ok\n");
+
+        // Not a regular file: written through, as `epa daq --out /dev/null` has always done.
+        Recorder::create_new(Path::new("/dev/null"), 0.01).unwrap().row(0.0, 0.0, 0.0, 0.0, "ok").unwrap();
+    }
 }

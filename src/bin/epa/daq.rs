@@ -294,7 +294,8 @@ pub fn run(args: Args) -> CliResult {
     crate::cli::output_file("--out", &args.out)?;
     // The recording is streamed into place (a fault or a kill keeps what was recorded), so unlike
     // the other verbs' outputs an existing one would be truncated at the start: refuse it. Only
-    // regular files: /dev/stdout, a FIFO or a device is written through as before.
+    // regular files: /dev/stdout, a FIFO or a device is written through as before. This check fails
+    // fast, before anything loads; `Recorder::create_new` below is the atomic one.
     if !args.overwrite && std::fs::metadata(&args.out).is_ok_and(|m| m.is_file()) {
         return Err(CliError::input(anyhow!(
             "--out {}: a recording is already there; give another file, or --overwrite to replace it",
@@ -397,7 +398,8 @@ pub fn run(args: Args) -> CliResult {
     };
 
     let stop = stop_flag()?;
-    let mut rec = Recorder::create(&args.out, ts).map_err(daq_err)?;
+    let mut rec = if args.overwrite { Recorder::create(&args.out, ts) } else { Recorder::create_new(&args.out, ts) }
+        .map_err(daq_err)?;
     // While the valve is commanded, nothing about stderr may end the process: a reader of a pipe
     // that went away (`2>&1 | tee`, Ctrl-C kills tee too) would SIGPIPE it before the null goes
     // out, and a dead terminal makes eprintln! panic. So SIGPIPE is ignored for the run and the
