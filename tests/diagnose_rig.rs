@@ -19,7 +19,7 @@
 //! one that the healthy rig's identification recordings give no finding. Three run on models with
 //! A(1) held at 0 (the identification's default): the selection's backward step, the friction
 //! charge a healthy rig can show there (traced to the rig's dry friction), and how that charge
-//! shrinks toward the stroke's ends on the healthy rig (a play's would not; not yet tested).
+//! shrinks toward the stroke's ends on the healthy rig while a play's does not.
 //! Effects not listed here are proven on synthetic data only (tests/diagnose_synthetic.rs): on the
 //! rig the plain model's own 0.5 s-ahead error (about 8 mm RMS on a clean step test) hides them at
 //! modest magnitudes.
@@ -638,35 +638,51 @@ fn a_square_wave_test_names_no_end_stop_at_its_levels() {
     }
 }
 
-/// The seals' band along the stroke, on the healthy rig: the groundwork for telling a play from it
-/// (docs/diagnosis-on-the-rig.md, "Where they part"; no play is run here). A friction charge is the
-/// flow that swings the chambers' force by twice the friction, so it follows the chambers'
-/// compliance at the reversal, 1/(A_a/V_a + A_b/V_b), which on the rig's geometry is 0.84 of
-/// mid-stroke's for reversals at 0.12/0.18 m, 0.47 at 0.03/0.09 m and 0.49 at 0.41/0.47 m; a play
-/// would be the same everywhere. Checked on integrator models (the richer pipeline, a ±30 mm 0.3 Hz
-/// sine, the friction candidate only): the fitted charge falls as the sine moves from 250 to 150
-/// to 60 mm, and about 60 mm and about 440 mm it is under half of mid-stroke's on each of seeds 1–3
-/// (0.21–0.35 and 0.28–0.33 today; 0.78–0.83 about 150 mm): steeper than the compliance.
+/// The seals' band along the stroke, and a play's: the groundwork for telling the two apart
+/// (docs/diagnosis-on-the-rig.md, "Where they part"). A friction charge is the flow that swings the
+/// chambers' force by twice the friction, so it follows the chambers' compliance at the reversal,
+/// 1/(A_a/V_a + A_b/V_b), which on the rig's geometry is 0.84 of mid-stroke's for reversals at
+/// 0.12/0.18 m, 0.47 at 0.03/0.09 m and 0.49 at 0.41/0.47 m; a play is the same everywhere.
+/// Checked on integrator models (the richer pipeline, a ±30 mm 0.3 Hz sine, the friction candidate
+/// only). Healthy rig: the fitted charge falls as the sine moves from 250 to 150 to 60 mm, and about
+/// 60 mm and about 440 mm it is under half of mid-stroke's on each of seeds 1–3 (0.21–0.35 and
+/// 0.28–0.33 today; 0.78–0.83 about 150 mm): steeper than the compliance. With 3 mm of play, on the
+/// load's side or in the sensor's coupling, the charge the play adds about 60 mm is at least 0.7 of
+/// what it adds about 250 mm, on each seed (1.2–1.6 today: it does not shrink), so the charge about
+/// 60 mm is a larger share of mid-stroke's than on the healthy rig (by 0.1 or more asserted;
+/// 0.21–0.51 today). Here the shares do not overlap across seeds either (healthy 0.21–0.35, with a
+/// play 0.49–0.75), but a blind diagnosis would need the seals' own fall to take a play's share
+/// apart from theirs, and the compliance's (0.47 about 60 mm) is not that fall.
 #[test]
-fn the_seals_band_shrinks_toward_the_stroke_ends() {
+fn the_seals_band_shrinks_toward_the_stroke_ends_and_a_plays_does_not() {
     let cfg = pipe::rig_config();
     let centres = [0.25, 0.15, 0.06, 0.44];
-    let jobs: Vec<(u64, f64)> = SEEDS.iter().flat_map(|&s| centres.map(|c| (s, c))).collect();
-    let charges: Vec<(u64, f64, f64)> = jobs
+    let plays = ["none", "backlash=0.003", "sensor_backlash=0.003"];
+    let mut jobs: Vec<(u64, &str, f64)> = SEEDS.iter().flat_map(|&s| centres.map(|c| (s, "none", c))).collect();
+    for play in &plays[1..] {
+        jobs.extend(SEEDS.iter().flat_map(|&s| [0.25, 0.06].map(|c| (s, *play, c))));
+    }
+    let charges: Vec<(u64, &str, f64, f64)> = jobs
         .par_iter()
-        .map(|&(seed, centre_m)| {
+        .map(|&(seed, play, centre_m)| {
             let mut pipeline = pipe::Pipeline { sine: Some((0.03, 0.3)), centre_m, ..pipe::Pipeline::rich(&cfg) };
             pipeline.ident.integrator = true;
-            let case = pipe::record_with(&cfg, &Effects::none(), seed, &pipeline);
+            let mut effects = Effects::none();
+            if play != "none" {
+                effects.parse_assignment(play).unwrap();
+            }
+            let case = pipe::record_with(&cfg, &effects, seed, &pipeline);
             let opts =
                 epa::diagnose::Options { seed, candidates: vec!["coulomb_friction".into()], ..Default::default() };
             let d = epa::diagnose::diagnose(&case.model, &case.steps, &opts, &|_| {}).expect("diagnosis").diagnosis;
-            (seed, centre_m, friction_charge(&d))
+            (seed, play, centre_m, friction_charge(&d))
         })
         .collect();
     for seed in SEEDS {
-        let at = |c: f64| charges.iter().find(|x| x.0 == seed && x.1 == c).map_or(f64::NAN, |x| x.2);
-        let (mid, off, end, rod_end) = (at(0.25), at(0.15), at(0.06), at(0.44));
+        let at = |play: &str, c: f64| {
+            charges.iter().find(|x| x.0 == seed && x.1 == play && x.2 == c).map_or(f64::NAN, |x| x.3)
+        };
+        let (mid, off, end, rod_end) = (at("none", 0.25), at("none", 0.15), at("none", 0.06), at("none", 0.44));
         eprintln!(
             "seed {seed}: charge {mid:.4} V·s about 250 mm, {off:.4} about 150 mm, {end:.4} about 60 mm, \
              {rod_end:.4} about 440 mm"
@@ -674,6 +690,28 @@ fn the_seals_band_shrinks_toward_the_stroke_ends() {
         assert!(mid > off && off > end, "seed {seed}: {mid} / {off} / {end} V·s do not fall toward the end");
         assert!(end < 0.5 * mid, "seed {seed}: {end} V·s about 60 mm against {mid} at mid-stroke");
         assert!(rod_end < 0.5 * mid, "seed {seed}: {rod_end} V·s about 440 mm against {mid} at mid-stroke");
+        for play in &plays[1..] {
+            let (p_mid, p_end) = (at(play, 0.25), at(play, 0.06));
+            let (added_mid, added_end) = (p_mid - mid, p_end - end);
+            eprintln!(
+                "seed {seed}, {play}: charge {p_mid:.4} V·s about 250 mm (+{added_mid:.4}), {p_end:.4} about 60 mm \
+                 (+{added_end:.4}); share about 60 mm {:.2} against {:.2} healthy",
+                p_end / p_mid,
+                end / mid
+            );
+            assert!(added_mid > 0.0, "seed {seed}, {play}: the play adds no charge at mid-stroke ({added_mid})");
+            assert!(
+                added_end >= 0.7 * added_mid,
+                "seed {seed}, {play}: the play's charge shrinks toward the end: +{added_end} about 60 mm, \
+                 +{added_mid} about 250 mm"
+            );
+            assert!(
+                p_end / p_mid >= end / mid + 0.1,
+                "seed {seed}, {play}: share about 60 mm {} against {} healthy",
+                p_end / p_mid,
+                end / mid
+            );
+        }
     }
 }
 
