@@ -7,6 +7,10 @@ use std::path::Path;
 pub const SAMPLING_TOLERANCE: f64 = 0.05;
 /// Fewest samples a recording may have to be useful for identification or diagnosis.
 pub const MIN_SAMPLES: usize = 50;
+/// The column in which `epa daq` marks each tick (`ok`, `stale`, `fault:…`).
+pub const STATUS_COLUMN: &str = "status";
+/// A tick whose position was measured.
+pub const STATUS_OK: &str = "ok";
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Recording {
@@ -16,6 +20,8 @@ pub struct Recording {
     pub y: Vec<f64>,
     /// Extra columns (name, values as text), written back unchanged.
     pub extra: Vec<(String, Vec<String>)>,
+    /// The text line of each sample (for errors found after parsing); k + 2 when not read from text.
+    lines: Vec<usize>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -82,7 +88,8 @@ impl Recording {
     /// A recording from sampled signals (time = k·ts).
     pub fn from_samples(ts: f64, r: Option<Vec<f64>>, u: Vec<f64>, y: Vec<f64>) -> Self {
         let time = (0..u.len()).map(|k| k as f64 * ts).collect();
-        Recording { time, r, u, y, extra: Vec::new() }
+        let lines = (0..u.len()).map(|k| k + 2).collect();
+        Recording { time, r, u, y, extra: Vec::new(), lines }
     }
 
     pub fn len(&self) -> usize {
@@ -92,16 +99,106 @@ impl Recording {
     /// Drop the first `n` samples of every column (a warm-up that is not part of the record); the
     /// times of the rest are kept, so events timed from the start keep their times.
     pub fn drop_first(&mut self, n: usize) {
-        let n = n.min(self.len());
-        self.time.drain(..n);
-        self.u.drain(..n);
-        self.y.drain(..n);
+        self.keep_rows(n.min(self.len())..self.len());
+    }
+
+    /// Keep only the samples in `rows` (times unchanged, as with [`drop_first`](Self::drop_first)).
+    fn keep_rows(&mut self, rows: std::ops::Range<usize>) {
+        fn keep<T>(v: &mut Vec<T>, rows: &std::ops::Range<usize>) {
+            let end = rows.end.min(v.len());
+            v.truncate(end);
+            v.drain(..rows.start.min(end));
+        }
+        keep(&mut self.time, &rows);
+        keep(&mut self.u, &rows);
+        keep(&mut self.y, &rows);
+        keep(&mut self.lines, &rows);
         if let Some(r) = self.r.as_mut() {
-            r.drain(..n);
+            keep(r, &rows);
         }
         for (_, col) in self.extra.iter_mut() {
-            col.drain(..n.min(col.len()));
+            keep(col, &rows);
         }
+    }
+
+    /// The `status` column of an `epa daq` recording: present, and every value `ok`, `stale` or
+    /// `fault:…`. A `status` column with other values is someone else's and stays ignored (§5).
+    fn daq_status(&self) -> Option<&[String]> {
+        let (_, col) = self.extra.iter().find(|(name, _)| name == STATUS_COLUMN)?;
+        let ours = |v: &String| v == STATUS_OK || v == "stale" || v.starts_with("fault:");
+        col.iter().all(ours).then_some(col.as_slice())
+    }
+
+    /// Checks that every sample is a measurement. `epa daq` marks the ticks where it was not:
+    /// `stale` (no fresh sample; the last position held) and `fault:…` (valve at null, position
+    /// held or untrusted). A model fitted through them would fit the host's stand-in values, so
+    /// such a recording is refused, naming the first of them; with `longest_ok_stretch` only the
+    /// longest run of `ok` rows is kept instead (times unchanged), and the returned note says which.
+    /// A recording without the DAQ host's `status` column is taken as measured throughout.
+    pub fn measured_only(&mut self, file: &str, longest_ok_stretch: bool) -> Result<Option<String>, RecordingError> {
+        let Some(status) = self.daq_status() else { return Ok(None) };
+        let Some(first) = status.iter().position(|s| s != STATUS_OK) else { return Ok(None) };
+        let mut counts: Vec<(&str, usize)> = Vec::new();
+        for s in status.iter().filter(|s| *s != STATUS_OK) {
+            match counts.iter_mut().find(|(name, _)| *name == s.as_str()) {
+                Some(c) => c.1 += 1,
+                None => counts.push((s.as_str(), 1)),
+            }
+        }
+        let counted = counts.iter().map(|(name, n)| format!("{n} {name}")).collect::<Vec<_>>().join(", ");
+        let (mut best, mut start) = (0..0, None);
+        for k in 0..=status.len() {
+            let ok = status.get(k).is_some_and(|s| s == STATUS_OK);
+            match (ok, start) {
+                (true, None) => start = Some(k),
+                (false, Some(a)) => {
+                    if k - a > best.len() {
+                        best = a..k;
+                    }
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        let line = |k: usize| self.lines.get(k).copied().unwrap_or(k + 2);
+        let stretch = if best.is_empty() {
+            "no row is `ok`".to_string()
+        } else {
+            format!(
+                "the longest stretch of `ok` rows is lines {}–{} ({} samples, {:.2} s)",
+                line(best.start),
+                line(best.end - 1),
+                best.len(),
+                self.time[best.end - 1] - self.time[best.start]
+            )
+        };
+        let n_bad = status.len() - status.iter().filter(|s| *s == STATUS_OK).count();
+        if !longest_ok_stretch {
+            return Err(RecordingError::Cell {
+                file: file.into(),
+                line: line(first),
+                column: STATUS_COLUMN.into(),
+                msg: format!(
+                    "`{}`: the DAQ host did not measure the position there ({n_bad} of {} rows are not `ok`: \
+                     {counted}); {stretch}: give --only-ok to use it",
+                    status[first],
+                    status.len()
+                ),
+            });
+        }
+        if best.len() < MIN_SAMPLES {
+            return Err(RecordingError::File {
+                file: file.into(),
+                msg: format!(
+                    "too short to use: {stretch}, at least {MIN_SAMPLES} samples needed ({n_bad} of {} rows are \
+                     not `ok`: {counted})",
+                    status.len()
+                ),
+            });
+        }
+        let note = format!("{file}: using {stretch}; {n_bad} of {} rows are not `ok` ({counted})", status.len());
+        self.keep_rows(best);
+        Ok(Some(note))
     }
 
     pub fn is_empty(&self) -> bool {
@@ -154,9 +251,10 @@ impl Recording {
             u: Vec::new(),
             y: Vec::new(),
             extra: extra_idx.iter().map(|&i| (names[i].clone(), Vec::new())).collect(),
+            lines: Vec::new(),
         };
         let mut lines = LineCounter::new(text);
-        let mut row_lines = Vec::new();
+
         for (row, result) in rdr.records().enumerate() {
             let fallback = row + 2; // header is line 1 (the reader skips blank lines)
             let mut line_of = |p: Option<&csv::Position>| p.map_or(fallback, |p| lines.line_at(p.byte()));
@@ -165,7 +263,7 @@ impl Recording {
                 Err(e) => return Err(row_error(file, &names, line_of(e.position()), e)),
             };
             let line = line_of(record.position());
-            row_lines.push(line);
+            rec.lines.push(line);
             let cell = |i: usize| -> Result<f64, RecordingError> {
                 let s = record.get(i).unwrap_or("");
                 let v: f64 = s.parse().map_err(|_| RecordingError::Cell {
@@ -203,7 +301,7 @@ impl Recording {
                 });
             }
         }
-        rec.check_sampling(file, &row_lines)?;
+        rec.check_sampling(file, &rec.lines)?;
         Ok(rec)
     }
 
@@ -283,6 +381,61 @@ mod tests {
         let p = dir.path().join("b.csv");
         rec.write_csv(&p).unwrap();
         assert_eq!(Recording::read_csv(&p).unwrap(), rec);
+    }
+
+    /// `csv_text(n)` with `status` set to `with` on rows `rows` (0-based samples; line = row + 2).
+    fn with_status(n: usize, rows: std::ops::Range<usize>, with: &str) -> String {
+        let mut lines: Vec<String> = csv_text(n).lines().map(str::to_string).collect();
+        for k in rows {
+            lines[k + 1] = lines[k + 1].replace(",ok", &format!(",{with}"));
+        }
+        lines.join("\n") + "\n"
+    }
+
+    #[test]
+    fn rows_the_daq_host_did_not_measure_are_refused_or_cut_away() {
+        // 300 samples, stale at 60–62 and a fault from 250 on: the longest ok stretch is 63–249.
+        let text = with_status(300, 60..63, "stale");
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        for line in lines.iter_mut().skip(251) {
+            *line = line.replace(",ok", ",fault:stuck_sensor");
+        }
+        let text = lines.join("\n") + "\n";
+        let rec = Recording::parse_csv(&text, "rig.csv").unwrap();
+
+        let e = rec.clone().measured_only("rig.csv", false).unwrap_err().to_string();
+        for part in ["rig.csv, line 62, column `status`", "`stale`", "53 of 300", "3 stale", "50 fault:stuck_sensor"] {
+            assert!(e.contains(part), "{part:?} missing from: {e}");
+        }
+        assert!(e.contains("lines 65–251 (187 samples"), "{e}");
+
+        let mut cut = rec.clone();
+        let note = cut.measured_only("rig.csv", true).unwrap().expect("a note");
+        assert!(note.contains("lines 65–251"), "{note}");
+        assert_eq!(cut.len(), 187);
+        assert_eq!((cut.time[0], cut.y[0]), (rec.time[63], rec.y[63]));
+        assert_eq!(cut.time[186], rec.time[249]);
+        assert!(cut.extra[0].1.iter().all(|s| s == "ok"));
+        assert_eq!(cut.measured_only("rig.csv", false).unwrap(), None, "what is left is measured");
+    }
+
+    #[test]
+    fn a_measured_recording_and_a_foreign_status_column_are_left_as_they_are() {
+        let mut all_ok = Recording::parse_csv(&csv_text(100), "a.csv").unwrap();
+        let before = all_ok.clone();
+        assert_eq!(all_ok.measured_only("a.csv", false).unwrap(), None);
+        assert_eq!(all_ok, before);
+        // Someone else's `status` (here 1/0 flags) is an extra column like any other (DESIGN.md §5).
+        let mut foreign = Recording::parse_csv(&with_status(100, 10..20, "0").replace(",ok", ",1"), "b.csv").unwrap();
+        assert_eq!(foreign.measured_only("b.csv", false).unwrap(), None);
+        assert_eq!(foreign.len(), 100);
+    }
+
+    #[test]
+    fn too_short_an_ok_stretch_is_an_error() {
+        let text = with_status(120, 40..80, "stale");
+        let e = Recording::parse_csv(&text, "c.csv").unwrap().measured_only("c.csv", true).unwrap_err().to_string();
+        assert!(e.contains("too short") && e.contains("40 samples") && e.contains("at least 50"), "{e}");
     }
 
     #[test]

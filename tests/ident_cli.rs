@@ -320,3 +320,72 @@ fn identify_lambda_is_settable_and_checked() {
         assert_setting_refused(&o, &csv, &out, "forgetting factor λ must be in (0, 1]");
     }
 }
+
+/// An `epa daq` recording with rows the host did not measure (`status` `stale`: the last position
+/// held): identify, simulate and diagnose refuse it, naming the first such line; with `--only-ok`
+/// they use the longest stretch of `ok` rows, exactly as if that stretch were the file.
+#[test]
+fn rows_the_daq_host_did_not_measure_are_refused_or_left_out_with_only_ok() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, text) = good_csv(dir.path());
+    let rows: Vec<&str> = text.lines().collect();
+    let n = rows.len() - 1;
+    let (stale_from, stale_to) = (3 * n / 4, 3 * n / 4 + 10);
+    let mut daq = format!("{},status\n", rows[0]);
+    let mut head = format!("{}\n", rows[0]);
+    for (k, row) in rows[1..].iter().enumerate() {
+        let stale = (stale_from..stale_to).contains(&k);
+        daq += &format!("{row},{}\n", if stale { "stale" } else { "ok" });
+        if k < stale_from {
+            head += &format!("{row}\n");
+        }
+    }
+    let daq_csv = write(dir.path(), "daq.csv", &daq);
+    let head_csv = write(dir.path(), "head.csv", &head);
+    let first_line = format!("line {}, column `status`", stale_from + 2);
+
+    let model = dir.path().join("model.json");
+    let o = identify_with(&daq_csv, &model, &["--seed", "2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    for needle in [daq_csv.to_str().unwrap(), &first_line, "`stale`", "10 of", "--only-ok"] {
+        assert!(stderr(&o).contains(needle), "`{needle}` missing: {}", stderr(&o));
+    }
+    assert!(!model.exists());
+
+    let o = identify_with(&daq_csv, &model, &["--seed", "2", "--only-ok"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let used = format!("lines 2–{} ({stale_from} samples", stale_from + 1);
+    assert!(stderr(&o).contains(&used), "`{used}` missing: {}", stderr(&o));
+    let reference = dir.path().join("reference.json");
+    assert_eq!(identify_with(&head_csv, &reference, &["--seed", "2"]).status.code(), Some(0));
+    // The same model, up to the provenance (which names the recording).
+    let without_source = |p: &Path| {
+        let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        v.as_object_mut().unwrap().remove("source");
+        v
+    };
+    assert_eq!(without_source(&model), without_source(&reference));
+
+    let simulate = |csv: &Path, out: &Path, extra: &[&str]| {
+        let mut args = vec!["simulate", "--model", model.to_str().unwrap(), "--recording", csv.to_str().unwrap()];
+        args.extend_from_slice(&["--out", out.to_str().unwrap(), "--horizon", "20"]);
+        args.extend_from_slice(extra);
+        epa(&args)
+    };
+    let (sim, sim_head) = (dir.path().join("sim.csv"), dir.path().join("sim_head.csv"));
+    let o = simulate(&daq_csv, &sim, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains(&first_line) && !sim.exists(), "{}", stderr(&o));
+    assert_eq!(simulate(&daq_csv, &sim, &["--only-ok"]).status.code(), Some(0));
+    assert_eq!(simulate(&head_csv, &sim_head, &[]).status.code(), Some(0));
+    assert_eq!(std::fs::read_to_string(&sim).unwrap(), std::fs::read_to_string(&sim_head).unwrap());
+
+    let out = dir.path().join("diag");
+    let o = epa(&["diagnose", "--model", model.to_str().unwrap(), "--recording", daq_csv.to_str().unwrap()]
+        .into_iter()
+        .chain(["--out", out.to_str().unwrap()])
+        .collect::<Vec<_>>());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains(&first_line), "{}", stderr(&o));
+    assert!(!out.join("diagnosis.json").exists());
+}

@@ -68,3 +68,14 @@ pub fn model_for_design(path: &std::path::Path) -> Result<epa::model::ModelFile,
     }
     Ok(mf)
 }
+
+/// Reads a recording for fitting or prediction: rows `epa daq` marked as not measured (`status`
+/// `stale` or `fault:…`) are refused, or with `only_ok` cut down to the longest stretch of `ok`
+/// rows, which is then said on stderr.
+pub fn read_measured(path: &std::path::Path, only_ok: bool) -> Result<epa::recording::Recording, CliError> {
+    let mut rec = epa::recording::Recording::read_csv(path).map_err(CliError::input)?;
+    if let Some(note) = rec.measured_only(&path.display().to_string(), only_ok).map_err(CliError::input)? {
+        eprintln!("{note}");
+    }
+    Ok(rec)
+}

@@ -8,7 +8,6 @@ use std::path::PathBuf;
 use anyhow::anyhow;
 use epa::diagnose::{diagnose, write_outputs, DiagnoseError, Options};
 use epa::model::ModelFile;
-use epa::recording::Recording;
 
 use crate::cli::{CliError, CliResult};
 
@@ -46,12 +45,16 @@ pub struct Args {
     /// Print diagnosis.json to stdout instead of the summary.
     #[arg(long)]
     json: bool,
+    /// Use only the longest stretch of rows whose `status` is `ok` (an `epa daq` recording with
+    /// stale or fault rows, which is refused without it).
+    #[arg(long)]
+    only_ok: bool,
 }
 
 pub fn run(a: Args) -> CliResult {
     crate::cli::output_dir(&a.out)?;
     let model = ModelFile::load(&a.model).map_err(CliError::input)?;
-    let rec = Recording::read_csv(&a.recording).map_err(CliError::input)?;
+    let rec = crate::cli::read_measured(&a.recording, a.only_ok)?;
     for (name, v) in [("--short-horizon", a.short_horizon), ("--horizon", a.horizon)] {
         if !(v.is_finite() && v > 0.0) {
             return Err(CliError::input(anyhow!("{name} must be a positive number of seconds (got {v})")));

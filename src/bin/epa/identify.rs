@@ -4,7 +4,6 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 use epa::ident::{identify, EndStops, IdentConfig, PredictionCost};
-use epa::recording::Recording;
 
 use crate::cli::{CliError, CliResult};
 
@@ -78,11 +77,15 @@ pub struct Args {
     /// Print the result as JSON (the model file's content) instead of text.
     #[arg(long)]
     json: bool,
+    /// Use only the longest stretch of rows whose `status` is `ok` (an `epa daq` recording with
+    /// stale or fault rows, which is refused without it).
+    #[arg(long)]
+    only_ok: bool,
 }
 
 pub fn run(a: Args) -> CliResult {
     crate::cli::output_file("--out", &a.out)?;
-    let rec = Recording::read_csv(&a.recording).map_err(CliError::input)?;
+    let rec = crate::cli::read_measured(&a.recording, a.only_ok)?;
     let mut cfg = IdentConfig {
         na: a.na,
         nb: a.nb,

@@ -5,7 +5,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use epa::model::ModelFile;
-use epa::recording::Recording;
 
 use crate::cli::{CliError, CliResult};
 
@@ -24,6 +23,10 @@ pub struct Args {
     /// k-step-ahead prediction horizon in samples (free run if absent).
     #[arg(long)]
     horizon: Option<usize>,
+    /// Use only the longest stretch of rows whose `status` is `ok` (an `epa daq` recording with
+    /// stale or fault rows, which is refused without it).
+    #[arg(long)]
+    only_ok: bool,
 }
 
 /// Relative tolerance between the model's and the recording's sample period.
@@ -35,7 +38,7 @@ pub fn run(a: Args) -> CliResult {
         return Err(CliError::input(anyhow!("--out {} is the recording itself: give another file", a.out.display())));
     }
     let mf = ModelFile::load(&a.model).map_err(CliError::input)?;
-    let rec = Recording::read_csv(&a.recording).map_err(CliError::input)?;
+    let rec = crate::cli::read_measured(&a.recording, a.only_ok)?;
     match a.horizon {
         Some(0) => return Err(CliError::input(anyhow!("--horizon must be at least 1 sample"))),
         // A horizon as long as the recording predicts nothing: every sample would be copied.
