@@ -323,7 +323,8 @@ fn identify_lambda_is_settable_and_checked() {
 
 /// An `epa daq` recording with rows the host did not measure (`status` `stale`: the last position
 /// held): identify, simulate and diagnose refuse it, naming the first such line; with `--only-ok`
-/// they use the longest stretch of `ok` rows, exactly as if that stretch were the file.
+/// they use the longest stretch of `ok` rows, exactly as if that stretch were the file. A run that
+/// ended on a fault (Ctrl-C) needs no flag: its end is left out.
 #[test]
 fn rows_the_daq_host_did_not_measure_are_refused_or_left_out_with_only_ok() {
     let dir = tempfile::tempdir().unwrap();
@@ -333,16 +334,27 @@ fn rows_the_daq_host_did_not_measure_are_refused_or_left_out_with_only_ok() {
     let (stale_from, stale_to) = (3 * n / 4, 3 * n / 4 + 10);
     let mut daq = format!("{},status\n", rows[0]);
     let mut head = format!("{}\n", rows[0]);
+    let mut ended = daq.clone();
     for (k, row) in rows[1..].iter().enumerate() {
         let stale = (stale_from..stale_to).contains(&k);
         daq += &format!("{row},{}\n", if stale { "stale" } else { "ok" });
         if k < stale_from {
             head += &format!("{row}\n");
+            ended += &format!("{row},ok\n");
+        } else if k == stale_from {
+            ended += &format!("{row},fault:interrupted\n");
         }
     }
     let daq_csv = write(dir.path(), "daq.csv", &daq);
     let head_csv = write(dir.path(), "head.csv", &head);
+    let ended_csv = write(dir.path(), "ended.csv", &ended);
     let first_line = format!("line {}, column `status`", stale_from + 2);
+    // The model up to its provenance, which names the recording.
+    let without_source = |p: &Path| {
+        let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        v.as_object_mut().unwrap().remove("source");
+        v
+    };
 
     let model = dir.path().join("model.json");
     let o = identify_with(&daq_csv, &model, &["--seed", "2"]);
@@ -358,13 +370,15 @@ fn rows_the_daq_host_did_not_measure_are_refused_or_left_out_with_only_ok() {
     assert!(stderr(&o).contains(&used), "`{used}` missing: {}", stderr(&o));
     let reference = dir.path().join("reference.json");
     assert_eq!(identify_with(&head_csv, &reference, &["--seed", "2"]).status.code(), Some(0));
-    // The same model, up to the provenance (which names the recording).
-    let without_source = |p: &Path| {
-        let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
-        v.as_object_mut().unwrap().remove("source");
-        v
-    };
     assert_eq!(without_source(&model), without_source(&reference));
+    let source = ModelFile::load(&model).unwrap().source.unwrap();
+    assert!(source.contains(&format!("lines 2–{}", stale_from + 1)), "{source}");
+
+    let from_ended = dir.path().join("ended.json");
+    let o = identify_with(&ended_csv, &from_ended, &["--seed", "2"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stderr(&o).contains("left out the run's end: 1 rows"), "{}", stderr(&o));
+    assert_eq!(without_source(&from_ended), without_source(&reference));
 
     let simulate = |csv: &Path, out: &Path, extra: &[&str]| {
         let mut args = vec!["simulate", "--model", model.to_str().unwrap(), "--recording", csv.to_str().unwrap()];
@@ -380,12 +394,20 @@ fn rows_the_daq_host_did_not_measure_are_refused_or_left_out_with_only_ok() {
     assert_eq!(simulate(&head_csv, &sim_head, &[]).status.code(), Some(0));
     assert_eq!(std::fs::read_to_string(&sim).unwrap(), std::fs::read_to_string(&sim_head).unwrap());
 
+    let diagnose = |out: &Path, extra: &[&str]| {
+        let mut args = vec!["diagnose", "--model", model.to_str().unwrap(), "--recording", daq_csv.to_str().unwrap()];
+        args.extend_from_slice(&["--out", out.to_str().unwrap(), "--candidates", "dead_time"]);
+        args.extend_from_slice(extra);
+        epa(&args)
+    };
     let out = dir.path().join("diag");
-    let o = epa(&["diagnose", "--model", model.to_str().unwrap(), "--recording", daq_csv.to_str().unwrap()]
-        .into_iter()
-        .chain(["--out", out.to_str().unwrap()])
-        .collect::<Vec<_>>());
+    let o = diagnose(&out, &[]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains(&first_line), "{}", stderr(&o));
     assert!(!out.join("diagnosis.json").exists());
+    let o = diagnose(&out, &["--only-ok"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("diagnosis.json")).unwrap()).unwrap();
+    assert_eq!(d["recording_samples"], stale_from, "the diagnosis read the stretch only");
 }

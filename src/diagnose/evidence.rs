@@ -151,9 +151,10 @@ pub fn explain(i: &Inputs) -> Explained {
                     "Where the velocity follows the flow closely, a play of {:.1} mm between the piston and the \
                      sensor leaves nearly the same trace (on an integrator a dead band on the flow and one on the \
                      travel are the same): if this is more friction than the seals can hold, look for a loose \
-                     coupling. A second test tells them apart: the flow that swings the seals' friction follows the \
-                     chambers' compliance, which falls toward the stroke's ends, and a play's does not, so reversals \
-                     near an end that take as much flow as at mid-stroke point to a play.",
+                     coupling. A second test can tell them apart: the flow that swings a friction shrinks toward the \
+                     stroke's ends, where the chambers are stiffer, and the flow a play takes does not; reversals near \
+                     an end that take a larger share of mid-stroke's flow than the seals alone would point to a play \
+                     (how large a share the seals take depends on the cylinder).",
                     2e3 * travel
                 ));
             }
@@ -191,8 +192,8 @@ pub fn explain(i: &Inputs) -> Explained {
                     "Where the velocity follows the flow closely, a friction with a breakaway charge of {charge:.3} \
                      V·s (each reversal spending {:.3} V·s of valve flow to cross it) leaves nearly the same trace; \
                      what tells them apart is how the motion resumes (at speed behind a play, from rest behind a \
-                     friction), and the stroke's ends, where a friction's charge shrinks with the chambers' \
-                     compliance and a play's does not.",
+                     friction), and the stroke's ends, where a friction's charge shrinks (the chambers are \
+                     stiffer there) and a play's does not.",
                     2.0 * charge
                 ));
             }

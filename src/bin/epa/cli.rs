@@ -71,11 +71,17 @@ pub fn model_for_design(path: &std::path::Path) -> Result<epa::model::ModelFile,
 
 /// Reads a recording for fitting or prediction: rows `epa daq` marked as not measured (`status`
 /// `stale` or `fault:…`) are refused, or with `only_ok` cut down to the longest stretch of `ok`
-/// rows, which is then said on stderr.
-pub fn read_measured(path: &std::path::Path, only_ok: bool) -> Result<epa::recording::Recording, CliError> {
+/// rows; a run's end after a fault is left out. What was left out is said on stderr, and the
+/// provenance names the lines used when they are not all.
+pub fn read_measured(path: &std::path::Path, only_ok: bool) -> Result<(epa::recording::Recording, String), CliError> {
+    let file = path.display().to_string();
     let mut rec = epa::recording::Recording::read_csv(path).map_err(CliError::input)?;
-    if let Some(note) = rec.measured_only(&path.display().to_string(), only_ok).map_err(CliError::input)? {
+    let mut source = format!("recording {file}");
+    if let Some(note) = rec.measured_only(&file, only_ok).map_err(CliError::input)? {
         eprintln!("{note}");
+        if let Some((first, last)) = rec.line_range() {
+            source += &format!(" (lines {first}–{last}, its measured samples)");
+        }
     }
-    Ok(rec)
+    Ok((rec, source))
 }

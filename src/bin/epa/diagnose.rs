@@ -54,7 +54,7 @@ pub struct Args {
 pub fn run(a: Args) -> CliResult {
     crate::cli::output_dir(&a.out)?;
     let model = ModelFile::load(&a.model).map_err(CliError::input)?;
-    let rec = crate::cli::read_measured(&a.recording, a.only_ok)?;
+    let (rec, _) = crate::cli::read_measured(&a.recording, a.only_ok)?;
     for (name, v) in [("--short-horizon", a.short_horizon), ("--horizon", a.horizon)] {
         if !(v.is_finite() && v > 0.0) {
             return Err(CliError::input(anyhow!("{name} must be a positive number of seconds (got {v})")));

@@ -85,7 +85,7 @@ pub struct Args {
 
 pub fn run(a: Args) -> CliResult {
     crate::cli::output_file("--out", &a.out)?;
-    let rec = crate::cli::read_measured(&a.recording, a.only_ok)?;
+    let (rec, source) = crate::cli::read_measured(&a.recording, a.only_ok)?;
     let mut cfg = IdentConfig {
         na: a.na,
         nb: a.nb,
@@ -121,7 +121,7 @@ pub fn run(a: Args) -> CliResult {
             CliError::Failure(err)
         }
     })?;
-    let mf = id.model_file(&format!("recording {file}"));
+    let mf = id.model_file(&source);
     mf.save(&a.out).map_err(CliError::failure)?;
     if a.json {
         println!("{}", mf.to_json());

@@ -38,7 +38,7 @@ pub fn run(a: Args) -> CliResult {
         return Err(CliError::input(anyhow!("--out {} is the recording itself: give another file", a.out.display())));
     }
     let mf = ModelFile::load(&a.model).map_err(CliError::input)?;
-    let rec = crate::cli::read_measured(&a.recording, a.only_ok)?;
+    let (rec, _) = crate::cli::read_measured(&a.recording, a.only_ok)?;
     match a.horizon {
         Some(0) => return Err(CliError::input(anyhow!("--horizon must be at least 1 sample"))),
         // A horizon as long as the recording predicts nothing: every sample would be copied.

@@ -7,12 +7,11 @@ use std::path::Path;
 pub const SAMPLING_TOLERANCE: f64 = 0.05;
 /// Fewest samples a recording may have to be useful for identification or diagnosis.
 pub const MIN_SAMPLES: usize = 50;
-/// The column in which `epa daq` marks each tick (`ok`, `stale`, `fault:…`).
-pub const STATUS_COLUMN: &str = "status";
-/// A tick whose position was measured.
-pub const STATUS_OK: &str = "ok";
+mod status;
 
-#[derive(Clone, Debug, PartialEq)]
+pub use status::{STATUS_COLUMN, STATUS_OK};
+
+#[derive(Clone, Debug)]
 pub struct Recording {
     pub time: Vec<f64>,
     pub r: Option<Vec<f64>>,
@@ -22,6 +21,14 @@ pub struct Recording {
     pub extra: Vec<(String, Vec<String>)>,
     /// The text line of each sample (for errors found after parsing); k + 2 when not read from text.
     lines: Vec<usize>,
+}
+
+/// Equal samples and columns; where they were read from does not count.
+impl PartialEq for Recording {
+    fn eq(&self, other: &Self) -> bool {
+        (&self.time, &self.r, &self.u, &self.y, &self.extra)
+            == (&other.time, &other.r, &other.u, &other.y, &other.extra)
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -103,7 +110,7 @@ impl Recording {
     }
 
     /// Keep only the samples in `rows` (times unchanged, as with [`drop_first`](Self::drop_first)).
-    fn keep_rows(&mut self, rows: std::ops::Range<usize>) {
+    pub(crate) fn keep_rows(&mut self, rows: std::ops::Range<usize>) {
         fn keep<T>(v: &mut Vec<T>, rows: &std::ops::Range<usize>) {
             let end = rows.end.min(v.len());
             v.truncate(end);
@@ -119,86 +126,6 @@ impl Recording {
         for (_, col) in self.extra.iter_mut() {
             keep(col, &rows);
         }
-    }
-
-    /// The `status` column of an `epa daq` recording: present, and every value `ok`, `stale` or
-    /// `fault:…`. A `status` column with other values is someone else's and stays ignored (§5).
-    fn daq_status(&self) -> Option<&[String]> {
-        let (_, col) = self.extra.iter().find(|(name, _)| name == STATUS_COLUMN)?;
-        let ours = |v: &String| v == STATUS_OK || v == "stale" || v.starts_with("fault:");
-        col.iter().all(ours).then_some(col.as_slice())
-    }
-
-    /// Checks that every sample is a measurement. `epa daq` marks the ticks where it was not:
-    /// `stale` (no fresh sample; the last position held) and `fault:…` (valve at null, position
-    /// held or untrusted). A model fitted through them would fit the host's stand-in values, so
-    /// such a recording is refused, naming the first of them; with `longest_ok_stretch` only the
-    /// longest run of `ok` rows is kept instead (times unchanged), and the returned note says which.
-    /// A recording without the DAQ host's `status` column is taken as measured throughout.
-    pub fn measured_only(&mut self, file: &str, longest_ok_stretch: bool) -> Result<Option<String>, RecordingError> {
-        let Some(status) = self.daq_status() else { return Ok(None) };
-        let Some(first) = status.iter().position(|s| s != STATUS_OK) else { return Ok(None) };
-        let mut counts: Vec<(&str, usize)> = Vec::new();
-        for s in status.iter().filter(|s| *s != STATUS_OK) {
-            match counts.iter_mut().find(|(name, _)| *name == s.as_str()) {
-                Some(c) => c.1 += 1,
-                None => counts.push((s.as_str(), 1)),
-            }
-        }
-        let counted = counts.iter().map(|(name, n)| format!("{n} {name}")).collect::<Vec<_>>().join(", ");
-        let (mut best, mut start) = (0..0, None);
-        for k in 0..=status.len() {
-            let ok = status.get(k).is_some_and(|s| s == STATUS_OK);
-            match (ok, start) {
-                (true, None) => start = Some(k),
-                (false, Some(a)) => {
-                    if k - a > best.len() {
-                        best = a..k;
-                    }
-                    start = None;
-                }
-                _ => {}
-            }
-        }
-        let line = |k: usize| self.lines.get(k).copied().unwrap_or(k + 2);
-        let stretch = if best.is_empty() {
-            "no row is `ok`".to_string()
-        } else {
-            format!(
-                "the longest stretch of `ok` rows is lines {}–{} ({} samples, {:.2} s)",
-                line(best.start),
-                line(best.end - 1),
-                best.len(),
-                self.time[best.end - 1] - self.time[best.start]
-            )
-        };
-        let n_bad = status.len() - status.iter().filter(|s| *s == STATUS_OK).count();
-        if !longest_ok_stretch {
-            return Err(RecordingError::Cell {
-                file: file.into(),
-                line: line(first),
-                column: STATUS_COLUMN.into(),
-                msg: format!(
-                    "`{}`: the DAQ host did not measure the position there ({n_bad} of {} rows are not `ok`: \
-                     {counted}); {stretch}: give --only-ok to use it",
-                    status[first],
-                    status.len()
-                ),
-            });
-        }
-        if best.len() < MIN_SAMPLES {
-            return Err(RecordingError::File {
-                file: file.into(),
-                msg: format!(
-                    "too short to use: {stretch}, at least {MIN_SAMPLES} samples needed ({n_bad} of {} rows are \
-                     not `ok`: {counted})",
-                    status.len()
-                ),
-            });
-        }
-        let note = format!("{file}: using {stretch}; {n_bad} of {} rows are not `ok` ({counted})", status.len());
-        self.keep_rows(best);
-        Ok(Some(note))
     }
 
     pub fn is_empty(&self) -> bool {
@@ -360,10 +287,10 @@ impl Recording {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn csv_text(n: usize) -> String {
+    pub(super) fn csv_text(n: usize) -> String {
         let mut s = String::from("time,r,u,y,status\n");
         for k in 0..n {
             s += &format!("{},{},{},{},ok\n", k as f64 * 0.01, 0.1, (k as f64 * 0.1).sin(), 0.001 * k as f64);
@@ -381,61 +308,6 @@ mod tests {
         let p = dir.path().join("b.csv");
         rec.write_csv(&p).unwrap();
         assert_eq!(Recording::read_csv(&p).unwrap(), rec);
-    }
-
-    /// `csv_text(n)` with `status` set to `with` on rows `rows` (0-based samples; line = row + 2).
-    fn with_status(n: usize, rows: std::ops::Range<usize>, with: &str) -> String {
-        let mut lines: Vec<String> = csv_text(n).lines().map(str::to_string).collect();
-        for k in rows {
-            lines[k + 1] = lines[k + 1].replace(",ok", &format!(",{with}"));
-        }
-        lines.join("\n") + "\n"
-    }
-
-    #[test]
-    fn rows_the_daq_host_did_not_measure_are_refused_or_cut_away() {
-        // 300 samples, stale at 60–62 and a fault from 250 on: the longest ok stretch is 63–249.
-        let text = with_status(300, 60..63, "stale");
-        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
-        for line in lines.iter_mut().skip(251) {
-            *line = line.replace(",ok", ",fault:stuck_sensor");
-        }
-        let text = lines.join("\n") + "\n";
-        let rec = Recording::parse_csv(&text, "rig.csv").unwrap();
-
-        let e = rec.clone().measured_only("rig.csv", false).unwrap_err().to_string();
-        for part in ["rig.csv, line 62, column `status`", "`stale`", "53 of 300", "3 stale", "50 fault:stuck_sensor"] {
-            assert!(e.contains(part), "{part:?} missing from: {e}");
-        }
-        assert!(e.contains("lines 65–251 (187 samples"), "{e}");
-
-        let mut cut = rec.clone();
-        let note = cut.measured_only("rig.csv", true).unwrap().expect("a note");
-        assert!(note.contains("lines 65–251"), "{note}");
-        assert_eq!(cut.len(), 187);
-        assert_eq!((cut.time[0], cut.y[0]), (rec.time[63], rec.y[63]));
-        assert_eq!(cut.time[186], rec.time[249]);
-        assert!(cut.extra[0].1.iter().all(|s| s == "ok"));
-        assert_eq!(cut.measured_only("rig.csv", false).unwrap(), None, "what is left is measured");
-    }
-
-    #[test]
-    fn a_measured_recording_and_a_foreign_status_column_are_left_as_they_are() {
-        let mut all_ok = Recording::parse_csv(&csv_text(100), "a.csv").unwrap();
-        let before = all_ok.clone();
-        assert_eq!(all_ok.measured_only("a.csv", false).unwrap(), None);
-        assert_eq!(all_ok, before);
-        // Someone else's `status` (here 1/0 flags) is an extra column like any other (DESIGN.md §5).
-        let mut foreign = Recording::parse_csv(&with_status(100, 10..20, "0").replace(",ok", ",1"), "b.csv").unwrap();
-        assert_eq!(foreign.measured_only("b.csv", false).unwrap(), None);
-        assert_eq!(foreign.len(), 100);
-    }
-
-    #[test]
-    fn too_short_an_ok_stretch_is_an_error() {
-        let text = with_status(120, 40..80, "stale");
-        let e = Recording::parse_csv(&text, "c.csv").unwrap().measured_only("c.csv", true).unwrap_err().to_string();
-        assert!(e.contains("too short") && e.contains("40 samples") && e.contains("at least 50"), "{e}");
     }
 
     #[test]
