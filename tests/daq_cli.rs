@@ -364,6 +364,11 @@ fn usage_errors_exit_2() {
     let r = daq(&["--native", m, "--profile", bad.to_str().unwrap(), "--out", o]);
     assert_eq!(r.status.code(), Some(2));
     assert!(stderr(&r).contains("line 2"), "{}", stderr(&r));
+    // The default FMU path resolves from the repository's root: from elsewhere the message says so.
+    let r = Command::new(EPA).current_dir(dir.path()).args(["daq", "--steps", "0.25@0", "--out", o]).output().unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    let here = format!("target/fmu/EpaController.fmu (relative to {})", dir.path().display());
+    assert!(stderr(&r).contains(&here) && stderr(&r).contains("--fmu"), "{}", stderr(&r));
     let r = Command::new(EPA).args(["rig-server", "--listen", "10.1.2.3:5555"]).output().unwrap();
     assert_eq!(r.status.code(), Some(2));
     assert!(stderr(&r).contains("loopback"), "{}", stderr(&r));

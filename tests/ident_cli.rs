@@ -411,3 +411,27 @@ fn rows_the_daq_host_did_not_measure_are_refused_or_left_out_with_only_ok() {
         serde_json::from_str(&std::fs::read_to_string(out.join("diagnosis.json")).unwrap()).unwrap();
     assert_eq!(d["recording_samples"], stale_from, "the diagnosis read the stretch only");
 }
+
+/// A recording too short and too little excited to identify from (5 s of closed-loop steps) still
+/// gives its model, but `epa identify` warns that it predicts its held-out tail worse than that
+/// tail's mean; a proper identification run (20 s on the virtual rig) gives no warning.
+#[test]
+fn identify_warns_when_the_model_predicts_worse_than_the_mean() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let run = |args: &[&str]| {
+        let o = epa(args);
+        assert_eq!(o.status.code(), Some(0), "epa {args:?}: {}", stderr(&o));
+        o
+    };
+    run(&["rig", "--kind", "ident", "--duration", "20", "--out", &p("id.csv")]);
+    let good = run(&["identify", "--recording", &p("id.csv"), "--out", &p("model.json")]);
+    assert!(!stderr(&good).contains("warning"), "{}", stderr(&good));
+    run(&["rig", "--kind", "steps", "--model", &p("model.json"), "--duration", "5", "--out", &p("steps.csv")]);
+    let poor = run(&["identify", "--recording", &p("steps.csv"), "--out", &p("poor.json")]);
+    let fit = ModelFile::load(Path::new(&p("poor.json"))).unwrap().fit.unwrap().k_step_fit_pct;
+    assert!(fit < 0.0, "the short step recording was expected to identify poorly, got {fit} %");
+    for needle in ["warning: the model predicts the held-out tail worse than that tail's mean", "steps.csv (5.0 s)"] {
+        assert!(stderr(&poor).contains(needle), "`{needle}` missing: {}", stderr(&poor));
+    }
+}

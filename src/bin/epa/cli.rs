@@ -85,3 +85,12 @@ pub fn read_measured(path: &std::path::Path, only_ok: bool) -> Result<(epa::reco
     }
     Ok((rec, source))
 }
+
+/// A path as given, with the directory a relative one is taken from: a default such as
+/// `target/fmu/…` only resolves from the repository's root.
+pub fn path_from_here(path: &std::path::Path) -> String {
+    match std::env::current_dir() {
+        Ok(dir) if path.is_relative() => format!("{} (relative to {})", path.display(), dir.display()),
+        _ => path.display().to_string(),
+    }
+}

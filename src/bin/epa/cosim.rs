@@ -166,8 +166,9 @@ pub fn run(args: Args) -> CliResult {
                 let path = args.fmu_dir.join(format!("{id}.fmu"));
                 if !path.is_file() {
                     return Err(input_err(format!(
-                        "--loop needs {}: not found (build the FMUs with ./fmu-build/build.sh, or give --fmu-dir)",
-                        path.display()
+                        "--loop needs {}: not found (build the FMUs with ./fmu-build/build.sh in the repository, \
+                         and give their directory with --fmu-dir)",
+                        crate::cli::path_from_here(&path)
                     )));
                 }
                 fmu_args.push((Some(id.to_owned()), path));

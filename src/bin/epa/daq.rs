@@ -281,8 +281,9 @@ fn build_controller(args: &Args) -> Result<(Box<dyn LoopController>, Option<f64>
     }
     if !args.fmu.exists() {
         return Err(CliError::input(anyhow!(
-            "{}: no such FMU (build it with ./fmu-build/build.sh, or run the native controller with --native MODEL_JSON)",
-            args.fmu.display()
+            "{}: no such FMU (build it with ./fmu-build/build.sh in the repository and give its path with --fmu, \
+             or run the native controller with --native MODEL_JSON)",
+            crate::cli::path_from_here(&args.fmu)
         )));
     }
     let c = daq::FmuController::load(&args.fmu, &args.params, args.period).map_err(daq_err)?;

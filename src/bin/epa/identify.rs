@@ -123,6 +123,18 @@ pub fn run(a: Args) -> CliResult {
     })?;
     let mf = id.model_file(&source);
     mf.save(&a.out).map_err(CliError::failure)?;
+    // Written all the same (it is what the data gave), but a model that predicts its own held-out
+    // tail worse than that tail's mean would mislead a design or a diagnosis without this line.
+    if id.fit.k_step_fit_pct < 0.0 {
+        eprintln!(
+            "warning: the model predicts the held-out tail worse than that tail's mean ({}-step fit {:.0} %): \
+             {file} ({:.1} s) is too short or too little excited to identify from; `epa rig --kind ident` \
+             records 60 s of a rich command",
+            id.fit.k_step_horizon,
+            id.fit.k_step_fit_pct,
+            id.n_samples as f64 * id.ts
+        );
+    }
     if a.json {
         println!("{}", mf.to_json());
         return Ok(());
