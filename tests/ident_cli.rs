@@ -410,6 +410,9 @@ fn rows_the_daq_host_did_not_measure_are_refused_or_left_out_with_only_ok() {
     let d: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("diagnosis.json")).unwrap()).unwrap();
     assert_eq!(d["recording_samples"], stale_from, "the diagnosis read the stretch only");
+    let augmented = ModelFile::load(&out.join("augmented_model.json")).unwrap().source.unwrap();
+    let read = format!("diagnosed on recording {} (lines 2–{}", daq_csv.display(), stale_from + 1);
+    assert!(augmented.contains(&read) && augmented.contains("against the model"), "{augmented}");
 }
 
 /// A recording too short and too little excited to identify from (5 s of closed-loop steps) still

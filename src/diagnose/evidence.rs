@@ -74,14 +74,30 @@ pub fn explain(i: &Inputs) -> Explained {
             numbers.insert("delay_s".into(), json!(delay_s));
             numbers.insert("one_step_residual_peak_lag_s".into(), json!(lag.peak_lag_s));
             numbers.insert("one_step_residual_peak_rho".into(), json!(lag.peak_rho));
+            // The one-step residual shows a delay only when its correlation with the command peaks
+            // beyond the model's own delay; otherwise the longer predictions, where it is fitted, do.
+            let lag_text = if lag.peak_lag_s > lag.model_delay_s + 0.5 * ts {
+                format!(
+                    "the one-step residual correlates most with command changes {:.0} ms earlier (ρ = {:.2}), beyond \
+                     the model's own delay of {:.0} ms",
+                    lag.peak_lag_s * 1e3,
+                    lag.peak_rho,
+                    lag.model_delay_s * 1e3
+                )
+            } else {
+                format!(
+                    "it shows in the longer predictions, where it was fitted, not one step ahead (there the \
+                     residual's correlation with command changes peaks {:.0} ms after them, ρ = {:.2}, within the \
+                     model's own delay of {:.0} ms)",
+                    lag.peak_lag_s * 1e3,
+                    lag.peak_rho,
+                    lag.model_delay_s * 1e3
+                )
+            };
             text.push(format!(
-                "The plant responds {:.0} ms ({:.1} samples) later than the model: the one-step residual correlates \
-                 most with command changes {:.0} ms earlier (ρ = {:.2}), while the model's own delay is {:.0} ms.",
+                "The plant responds {:.0} ms ({:.1} samples) later than the model: {lag_text}.",
                 delay_s * 1e3,
                 delay_s / ts,
-                lag.peak_lag_s * 1e3,
-                lag.peak_rho,
-                lag.model_delay_s * 1e3
             ));
             format!("The model misses a dead time of about {:.0} ms (the rig responds that much later than the model expects).", delay_s * 1e3)
         }

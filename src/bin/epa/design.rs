@@ -94,7 +94,8 @@ pub fn run(args: Args) -> CliResult {
     println!("  closed-loop poles (z): {}", poles.join(", "));
     let stall = d.dead_band_stall_error(&model.deadzone);
     println!(
-        "  static feedback gain G(1)/F(1) = {:.3} V/m; plain PP stalls at |e| ≈ {:.2} mm",
+        "  static feedback gain G(1)/F(1) = {:.3} V/m; plain PP can stall anywhere within |e| ≤ {:.2} mm \
+         (the dead band over that gain)",
         d.static_feedback_gain(),
         stall * 1e3
     );

@@ -54,7 +54,7 @@ pub struct Args {
 pub fn run(a: Args) -> CliResult {
     crate::cli::output_dir(&a.out)?;
     let model = ModelFile::load(&a.model).map_err(CliError::input)?;
-    let (rec, _) = crate::cli::read_measured(&a.recording, a.only_ok)?;
+    let (rec, source) = crate::cli::read_measured(&a.recording, a.only_ok)?;
     for (name, v) in [("--short-horizon", a.short_horizon), ("--horizon", a.horizon)] {
         if !(v.is_finite() && v > 0.0) {
             return Err(CliError::input(anyhow!("{name} must be a positive number of seconds (got {v})")));
@@ -99,7 +99,11 @@ pub fn run(a: Args) -> CliResult {
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let outcome = outcome?;
+    let mut outcome = outcome?;
+    // The library knows the model's provenance, not the files: name the two this diagnosis read.
+    if let Some(s) = outcome.augmented.source.as_mut() {
+        *s = format!("{s}; diagnosed on {source} against the model {}", a.model.display());
+    }
     let d = write_outputs(&outcome, &a.out).map_err(CliError::failure)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&d).map_err(CliError::failure)?);

@@ -41,7 +41,7 @@ enum Verb {
     Diagnose(diagnose::Args),
     /// Record an experiment from the virtual rig to CSV.
     Rig(rig::Args),
-    /// Co-simulate FMI 2.0 CS FMUs with a fixed-step Gauss-Seidel master.
+    /// Co-simulate FMI 2.0 CS FMUs with a fixed-step master (Gauss-Seidel or Jacobi).
     Cosim(cosim::Args),
     /// Run the controller FMU against an I/O backend in real time (the DAQ host).
     Daq(daq::Args),

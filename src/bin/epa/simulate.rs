@@ -74,7 +74,13 @@ pub fn run(a: Args) -> CliResult {
         }
         .map_err(|e| CliError::input(anyhow!("{}: {e}", a.model.display())))?
     };
-    write_time_y(&a.out, &rec.time, &y).map_err(|e| CliError::failure(anyhow!("cannot write: {e}")))
+    write_time_y(&a.out, &rec.time, &y).map_err(|e| CliError::failure(anyhow!("cannot write: {e}")))?;
+    let what = match a.horizon {
+        Some(k) => format!("{k}-step-ahead prediction ({} s ahead)", k as f64 * ts),
+        None => "free-run simulation".to_string(),
+    };
+    println!("wrote {} ({} samples of time,y: the {what} of {})", a.out.display(), y.len(), a.recording.display());
+    Ok(())
 }
 
 /// Whole or not at all ([`epa::fsio`]).
