@@ -113,7 +113,7 @@ fn exit_codes_name_the_problem() {
             1,
             "communication step size 0.015 is not a multiple of Ts = 0.01",
         ),
-        (vec!["cosim", "--loop", "--fmu-dir", "nowhere"], 2, "nowhere/EpaController.fmu: not found"),
+        (vec!["cosim", "--loop", "--fmu-dir", "nowhere"], 2, "nowhere/EpaController.fmu (relative to"),
         (vec!["cosim"], 2, "no FMU given"),
     ];
     for (args, code, needle) in cases {

@@ -190,3 +190,54 @@ fn a_jacobi_master_gets_the_native_loop_with_one_sample_of_sensor_delay() {
     let peak = rows.iter().map(|row| row[3]).fold(f64::MIN, f64::max);
     assert!((y_end - d).abs() < 0.005 && peak < 1.05 * d, "y(end) = {y_end}, peak {peak}");
 }
+
+/// `epa cosim --loop` on the Epa FMUs: a `--step` that is no whole multiple of Ts is refused before
+/// anything runs (exit 2), one of several Ts runs with a warning, the controller's mode is set by
+/// its item name as well as by its number (the same loop, sample for sample), and `--log` lines
+/// name their instance.
+#[test]
+#[ignore = "needs target/fmu/EpaController.fmu and EpaPlant.fmu from ./fmu-build/build.sh"]
+fn the_loop_checks_its_step_against_ts_and_takes_mode_names() {
+    let dir = fmu_dir();
+    let out = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["cosim", "--loop", "--fmu-dir", dir.to_str().unwrap(), "--stop", "1"];
+        args.extend_from_slice(extra);
+        std::process::Command::new(env!("CARGO_BIN_EXE_epa")).args(&args).output().unwrap()
+    };
+    let err = |o: &std::process::Output| String::from_utf8_lossy(&o.stderr).into_owned();
+
+    let o = run(&["--step", "0.015"]);
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(err(&o).contains("--step 0.015 s is not a whole multiple of EpaController's sample period Ts = 0.01 s"));
+    // A Ts given as --param is the one checked, the plant's as well as the controller's.
+    let o = run(&["--step", "0.03", "--param", "EpaController.Ts=0.02"]);
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(err(&o).contains("EpaController's sample period Ts = 0.02 s"), "{}", err(&o));
+    let o = run(&["--step", "0.01", "--param", "EpaPlant.Ts=0.02"]);
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(err(&o).contains("EpaPlant's sample period Ts = 0.02 s"), "{}", err(&o));
+
+    let o = run(&["--step", "0.02"]);
+    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    assert!(err(&o).contains("warning: --step 0.02 s is 2 × Ts"), "{}", err(&o));
+    assert!(!err(&run(&["--step", "0.01"])).contains("warning"));
+
+    let csv = |name: &str, mode: &str| {
+        let path = out.path().join(name);
+        let o = run(&["--param", &format!("EpaController.mode={mode}"), "--out", path.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0), "mode={mode}: {}", err(&o));
+        std::fs::read_to_string(path).unwrap()
+    };
+    let (by_name, by_number, default) = (csv("pp.csv", "PP"), csv("1.csv", "1"), csv("ffidz.csv", "FFIDZ"));
+    assert_eq!(by_name, by_number);
+    assert_ne!(by_name, default, "PP and FFIDZ differ, so the name was applied");
+    // With --log every FMU line names its instance: both log "setup: …" alike.
+    let log = err(&run(&["--log"]));
+    for who in ["EpaController", "EpaPlant"] {
+        assert!(log.lines().any(|l| l.starts_with(&format!("{who}: [fmi2OK] [logAll] setup:"))), "{log}");
+    }
+    let o = run(&["--param", "EpaController.mode=pp"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(err(&o).contains("nor an item (PP = 1, NGIDZ = 2, FFIDZ = 3)"), "{}", err(&o));
+}

@@ -78,9 +78,27 @@ pub struct Variable {
     pub start: Option<Value>,
     pub unit: Option<String>,
     pub description: Option<String>,
+    /// An Enumeration's items (name, value) from its declared type; empty for other types.
+    pub items: Vec<(String, i32)>,
 }
 
 impl Variable {
+    /// Parses `text` as a value of this variable: its type's form, or for an Enumeration also the
+    /// name of one of its items (`mode=PP`).
+    pub fn parse_value(&self, text: &str) -> Result<Value, String> {
+        if let Some((_, v)) = self.items.iter().find(|(name, _)| name == text.trim()) {
+            return Ok(Value::Integer(*v));
+        }
+        Value::parse(self.ty, text).map_err(|e| {
+            if self.items.is_empty() {
+                e
+            } else {
+                let items: Vec<String> = self.items.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+                format!("{e} nor an item ({})", items.join(", "))
+            }
+        })
+    }
+
     /// Why no fmi2Set* may ever touch this variable (FMI 2.0 §2.2.7 and the Co-Simulation state
     /// table): a constant, a calculated parameter, the independent variable, or a variable the FMU
     /// computes (`initial="calculated"`, the default for outputs and locals). `None`: settable in
@@ -201,6 +219,19 @@ impl ModelInfo {
                 md::VariableType::String { start, .. } => (VarType::String, start, None),
                 md::VariableType::Enumeration { start, .. } => (VarType::Enumeration, start, None),
             };
+            let items = match &sv.variableType {
+                md::VariableType::Enumeration { declaredType, .. } => desc
+                    .typeDefinitions
+                    .iter()
+                    .find_map(|t| match t {
+                        md::SimpleType::Enumeration { name, items, .. } if name == declaredType => {
+                            Some(items.iter().map(|i| (i.name.clone(), i.value)).collect())
+                        }
+                        _ => None,
+                    })
+                    .unwrap_or_default(),
+                _ => Vec::new(),
+            };
             let start = match start {
                 None => None,
                 Some(s) => Some(
@@ -220,6 +251,7 @@ impl ModelInfo {
                 start,
                 unit,
                 description: sv.description.clone(),
+                items,
             });
         }
         let n = variables.len();
@@ -346,7 +378,34 @@ mod tests {
 
     fn var(causality: Causality, variability: Variability, initial: Option<Initial>) -> Variable {
         let (name, vr, ty) = ("x".to_owned(), 0, VarType::Real);
-        Variable { name, vr, ty, causality, variability, initial, start: None, unit: None, description: None }
+        Variable {
+            name,
+            vr,
+            ty,
+            causality,
+            variability,
+            initial,
+            start: None,
+            unit: None,
+            description: None,
+            items: Vec::new(),
+        }
+    }
+
+    /// An Enumeration is set by number or by item name, the items read from its declared type.
+    #[test]
+    fn an_enumeration_takes_its_item_names() {
+        let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription/EpaController.xml"));
+        let info = ModelInfo::from_file(path).unwrap();
+        let mode = info.variable("mode").unwrap();
+        assert_eq!(mode.ty, VarType::Enumeration);
+        assert_eq!(mode.parse_value("NGIDZ"), Ok(Value::Integer(2)));
+        assert_eq!(mode.parse_value(" PP "), Ok(Value::Integer(1)));
+        assert_eq!(mode.parse_value("3"), Ok(Value::Integer(3)));
+        let e = mode.parse_value("ffidz").unwrap_err();
+        assert!(e.contains("not an integer nor an item (PP = 1, NGIDZ = 2, FFIDZ = 3)"), "{e}");
+        let lc = info.variable("lc").unwrap();
+        assert!(lc.items.is_empty() && lc.parse_value("PP").is_err());
     }
 
     /// FMI 2.0's table of settable variables, combination by combination.

@@ -136,11 +136,13 @@ const LOG_CAPACITY: usize = 64;
 /// Collects what one instance logs. Shared with the C side through the component environment.
 pub(crate) struct MessageLog {
     messages: Mutex<VecDeque<LogMessage>>,
-    echo: bool,
+    /// Echo each message to stderr, prefixed with this instance name (the C logger proxy does not
+    /// pass the FMU's instanceName on, and two instances log alike).
+    echo: Option<String>,
 }
 
 impl MessageLog {
-    pub(crate) fn new(echo: bool) -> Self {
+    pub(crate) fn new(echo: Option<String>) -> Self {
         MessageLog { messages: Mutex::new(VecDeque::with_capacity(8)), echo }
     }
 
@@ -166,10 +168,10 @@ impl Logger for MessageLog {
             category: category.to_owned(),
             message: message.to_owned(),
         };
-        if self.echo {
+        if let Some(instance) = &self.echo {
             // Called from C: never panic here (eprintln! would on a closed stderr).
             use std::io::Write;
-            let _ = writeln!(std::io::stderr(), "{msg}");
+            let _ = writeln!(std::io::stderr(), "{instance}: {msg}");
         }
         let mut q = self.messages.lock().unwrap_or_else(|e| e.into_inner());
         if q.len() == LOG_CAPACITY {

@@ -93,7 +93,7 @@ impl Instance {
         let c_name = cstring("instance name", name).map_err(usage)?;
         let c_guid = cstring("GUID", &shared.info.guid).map_err(usage)?;
         let c_uri = cstring("resource URI", &shared.resource_uri).map_err(usage)?;
-        let log = Arc::new(MessageLog::new(options.echo_log));
+        let log = Arc::new(MessageLog::new(options.echo_log.then(|| name.to_owned())));
         let callbacks = Callbacks::new(log.clone());
         let api = shared.api;
         // SAFETY: every pointer is valid and outlives the component (owned by the Instance).
@@ -411,7 +411,7 @@ impl Instance {
     /// Parses `text` as the variable's type and sets it (what `--param NAME=VALUE` does).
     pub fn set_from_str(&mut self, name: &str, text: &str) -> Result<(), CosimError> {
         let v = self.variable(name)?;
-        let value = Value::parse(v.ty, text).map_err(|reason| CosimError::BadVariable {
+        let value = v.parse_value(text).map_err(|reason| CosimError::BadVariable {
             fmu: self.fmu_name().to_owned(),
             name: name.to_owned(),
             reason: format!("{} value expected: {reason}", v.ty.name()),

@@ -254,7 +254,12 @@ impl<M: FmuModel> Instance<M> {
                 self.ensure_outputs()
             }
             ModelState::StepComplete | ModelState::Terminated => self.ensure_outputs(),
-            // In the error state, report what is stored (diagnostics only).
+            // In the error state getters stay allowed, for diagnostics: an output not computed
+            // since its inputs last changed is computed now (a stored start value or a stale one
+            // would pass for the answer), and one that cannot be is an error, not a number.
+            ModelState::Error if self.core.model.is_some() => {
+                self.ensure_outputs().map_err(|e| format!("after the error the output cannot be computed: {e}"))
+            }
             _ => Ok(()),
         }
     }

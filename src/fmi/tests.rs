@@ -364,6 +364,19 @@ fn reset_restores_start_values() {
     assert_eq!(get(&mut i, S), 0.0);
 }
 
+/// After fmi2Error the getters stay allowed: an output whose input changed before the error is
+/// computed from it, s = acc + k·x = 0 + 1·2.5, not the start value 0 a stored slot would give.
+#[test]
+fn an_output_read_after_an_error_is_computed_not_stale() {
+    let (mut i, s) = running();
+    assert_eq!(i.set_real(&[X], &[2.5]), fmi2Status::Ok);
+    assert_eq!(i.do_step(123.0, 0.1), fmi2Status::Error);
+    assert!(last_error(&s).contains("communication point mismatch"));
+    assert_eq!(i.model_state(), ModelState::Error);
+    assert_eq!(get(&mut i, S), 2.5);
+    assert_eq!(get(&mut i, X), 2.5);
+}
+
 #[test]
 fn fmu_state_rolls_back_and_recovers_from_error() {
     let (mut i, _) = running();

@@ -119,6 +119,39 @@ fn parse_fmu_arg(s: &str) -> (Option<String>, PathBuf) {
     (None, PathBuf::from(s))
 }
 
+/// `--loop` with `--step`: each instance's sample period `Ts` (a `--param` or its start value)
+/// must divide the step, else its first fmi2DoStep refuses; refused here, before anything runs.
+/// A step of several Ts is allowed but warned about: the plant holds u over the whole step while
+/// the controller takes its samples on one y, a loop it was not designed for.
+fn check_loop_step(instances: &[epa::cosim::Instance], params: &[(epa::cosim::VarPath, String)], h: f64) -> CliResult {
+    for inst in instances {
+        let given = params.iter().find(|(p, _)| p.instance == inst.name() && p.variable == "Ts");
+        let ts = match given {
+            Some((_, text)) => text.trim().parse::<f64>().ok(),
+            None => match inst.info().variable("Ts").and_then(|v| v.start.clone()) {
+                Some(epa::cosim::Value::Real(ts)) => Some(ts),
+                _ => None,
+            },
+        };
+        let Some(ts) = ts.filter(|ts| ts.is_finite() && *ts > 0.0) else { continue };
+        let n = (h / ts).round();
+        if n < 1.0 || (h - n * ts).abs() > 1e-9 * ts.max(h) {
+            return Err(input_err(format!(
+                "--step {h} s is not a whole multiple of {}'s sample period Ts = {ts} s: its first step would be \
+                 refused",
+                inst.name()
+            )));
+        }
+        if n > 1.0 && inst.name() == LOOP_CONTROLLER {
+            eprintln!(
+                "epa cosim: warning: --step {h} s is {n} × Ts: within a step the plant holds u while the controller \
+                 takes {n} samples of one y, a loop it was not designed for; close a feedback loop at --step {ts}"
+            );
+        }
+    }
+    Ok(())
+}
+
 pub fn run(args: Args) -> CliResult {
     if let Some(out) = &args.out {
         crate::cli::output_file("--out", out)?;
@@ -196,6 +229,9 @@ pub fn run(args: Args) -> CliResult {
         let fmu = Fmu::load(path).map_err(cosim_err)?;
         let name = name.clone().unwrap_or_else(|| fmu.name().to_owned());
         instances.push(fmu.instantiate_with(&name, &options).map_err(cosim_err)?);
+    }
+    if let (true, Some(h)) = (args.closed_loop, args.step) {
+        check_loop_step(&instances, &params, h)?;
     }
     let config = MasterConfig {
         connections,
