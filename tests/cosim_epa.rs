@@ -209,8 +209,14 @@ fn the_loop_checks_its_step_against_ts_and_takes_mode_names() {
 
     let o = run(&["--step", "0.015"]);
     assert_eq!(o.status.code(), Some(2), "{}", err(&o));
-    assert!(err(&o).contains("--step 0.015 s is not a whole multiple of EpaController's sample period Ts = 0.01 s"));
-    // A Ts given as --param is the one checked, the plant's as well as the controller's.
+    assert!(err(&o).contains(
+        "the communication step 0.015 s is not a whole multiple of EpaController's sample period Ts = 0.01 s"
+    ));
+    // The Ts set up is the one checked, the plant's as well as the controller's, with the default
+    // step (the FMUs' 0.01 s) as well as a given one.
+    let o = run(&["--param", "EpaController.Ts=0.02"]);
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(err(&o).contains("step 0.01 s is not a whole multiple of EpaController's"), "{}", err(&o));
     let o = run(&["--step", "0.03", "--param", "EpaController.Ts=0.02"]);
     assert_eq!(o.status.code(), Some(2), "{}", err(&o));
     assert!(err(&o).contains("EpaController's sample period Ts = 0.02 s"), "{}", err(&o));
@@ -220,7 +226,7 @@ fn the_loop_checks_its_step_against_ts_and_takes_mode_names() {
 
     let o = run(&["--step", "0.02"]);
     assert_eq!(o.status.code(), Some(0), "{}", err(&o));
-    assert!(err(&o).contains("warning: --step 0.02 s is 2 × Ts"), "{}", err(&o));
+    assert!(err(&o).contains("warning: the communication step 0.02 s is 2 × Ts"), "{}", err(&o));
     assert!(!err(&run(&["--step", "0.01"])).contains("warning"));
 
     let csv = |name: &str, mode: &str| {
@@ -239,5 +245,5 @@ fn the_loop_checks_its_step_against_ts_and_takes_mode_names() {
     }
     let o = run(&["--param", "EpaController.mode=pp"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(err(&o).contains("nor an item (PP = 1, NGIDZ = 2, FFIDZ = 3)"), "{}", err(&o));
+    assert!(err(&o).contains("neither an integer nor an item (PP = 1, NGIDZ = 2, FFIDZ = 3)"), "{}", err(&o));
 }

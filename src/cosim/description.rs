@@ -84,19 +84,19 @@ pub struct Variable {
 
 impl Variable {
     /// Parses `text` as a value of this variable: its type's form, or for an Enumeration also the
-    /// name of one of its items (`mode=PP`).
+    /// name of one of its items (`mode=PP`; a number is read as a number first).
     pub fn parse_value(&self, text: &str) -> Result<Value, String> {
-        if let Some((_, v)) = self.items.iter().find(|(name, _)| name == text.trim()) {
-            return Ok(Value::Integer(*v));
+        let parsed = Value::parse(self.ty, text);
+        if parsed.is_ok() || self.items.is_empty() {
+            return parsed;
         }
-        Value::parse(self.ty, text).map_err(|e| {
-            if self.items.is_empty() {
-                e
-            } else {
+        match self.items.iter().find(|(name, _)| name == text.trim()) {
+            Some((_, v)) => Ok(Value::Integer(*v)),
+            None => {
                 let items: Vec<String> = self.items.iter().map(|(n, v)| format!("{n} = {v}")).collect();
-                format!("{e} nor an item ({})", items.join(", "))
+                Err(format!("'{}' is neither an integer nor an item ({})", text.trim(), items.join(", ")))
             }
-        })
+        }
     }
 
     /// Why no fmi2Set* may ever touch this variable (FMI 2.0 §2.2.7 and the Co-Simulation state
@@ -403,7 +403,7 @@ mod tests {
         assert_eq!(mode.parse_value(" PP "), Ok(Value::Integer(1)));
         assert_eq!(mode.parse_value("3"), Ok(Value::Integer(3)));
         let e = mode.parse_value("ffidz").unwrap_err();
-        assert!(e.contains("not an integer nor an item (PP = 1, NGIDZ = 2, FFIDZ = 3)"), "{e}");
+        assert_eq!(e, "'ffidz' is neither an integer nor an item (PP = 1, NGIDZ = 2, FFIDZ = 3)");
         let lc = info.variable("lc").unwrap();
         assert!(lc.items.is_empty() && lc.parse_value("PP").is_err());
     }

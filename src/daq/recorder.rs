@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use super::DaqError;
 
-/// The most recorded time a killed process may lose, in s.
+/// The most recorded time a killed process may lose, in s (one period when a period is longer).
 pub const MAX_LOSS_S: f64 = 0.1;
 /// Flush at least every this many periods.
 pub const MAX_FLUSH_PERIODS: u64 = 10;

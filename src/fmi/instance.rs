@@ -254,10 +254,17 @@ impl<M: FmuModel> Instance<M> {
                 self.ensure_outputs()
             }
             ModelState::StepComplete | ModelState::Terminated => self.ensure_outputs(),
-            // In the error state getters stay allowed, for diagnostics: an output not computed
-            // since its inputs last changed is computed now (a stored start value or a stale one
-            // would pass for the answer), and one that cannot be is an error, not a number.
-            ModelState::Error if self.core.model.is_some() => {
+            // In the error state getters stay allowed, for diagnostics: a computed value is given
+            // only when it is current. An output not computed since its inputs changed is computed
+            // now; without a model of the present parameters (none built, or parameters changed
+            // since) nothing computed is, and a stored start value or a stale one would pass for it.
+            ModelState::Error => {
+                if self.core.model.is_none() || self.core.params_dirty {
+                    return Err("after the error there is no model of the present parameters to compute it from".into());
+                }
+                if causality == Causality::CalculatedParameter {
+                    return Ok(()); // computed with the model, which is current
+                }
                 self.ensure_outputs().map_err(|e| format!("after the error the output cannot be computed: {e}"))
             }
             _ => Ok(()),
@@ -450,6 +457,8 @@ impl<M: FmuModel> Instance<M> {
             let ts = self.ts().ok_or("internal: no model")?;
             let core = &mut self.core;
             let model = core.model.as_mut().ok_or("internal: no model")?;
+            // Before the samples: a sample that fails part-way leaves no output of before the step.
+            core.outputs_valid = false;
             for _ in 0..n {
                 let (start, k) = (core.start_time, core.steps);
                 model.step(&mut core.values).map_err(|e| format!("step at t = {} s: {e}", start + k as f64 * ts))?;

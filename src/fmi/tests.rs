@@ -365,16 +365,39 @@ fn reset_restores_start_values() {
 }
 
 /// After fmi2Error the getters stay allowed: an output whose input changed before the error is
-/// computed from it, s = acc + k·x = 0 + 1·2.5, not the start value 0 a stored slot would give.
+/// computed from it, s = acc + k·x = 1.0 + 1·2.5 after one step at x = 1, not the 2.0 read before
+/// (a stored slot would give that); the calculated parameter k2 = 2k stays readable.
 #[test]
 fn an_output_read_after_an_error_is_computed_not_stale() {
     let (mut i, s) = running();
+    assert_eq!(i.set_real(&[X], &[1.0]), fmi2Status::Ok);
+    assert_eq!(i.do_step(0.0, 0.1), fmi2Status::Ok);
+    assert_eq!(get(&mut i, S), 2.0);
     assert_eq!(i.set_real(&[X], &[2.5]), fmi2Status::Ok);
     assert_eq!(i.do_step(123.0, 0.1), fmi2Status::Error);
     assert!(last_error(&s).contains("communication point mismatch"));
     assert_eq!(i.model_state(), ModelState::Error);
-    assert_eq!(get(&mut i, S), 2.5);
+    assert_eq!(get(&mut i, S), 3.5);
     assert_eq!(get(&mut i, X), 2.5);
+    assert_eq!(get(&mut i, K2), 2.0);
+}
+
+/// Without a model of the present parameters (its build refused: k = 7) nothing computed is
+/// given after the error, where the stored start value would pass for it.
+#[test]
+fn after_a_refused_model_nothing_computed_is_read() {
+    let (mut i, s) = new();
+    assert_eq!(i.setup_experiment(None, 0.0, None), fmi2Status::Ok);
+    assert_eq!(i.set_real(&[K], &[7.0]), fmi2Status::Ok);
+    assert_eq!(i.enter_initialization_mode(), fmi2Status::Ok);
+    assert_eq!(i.exit_initialization_mode(), fmi2Status::Error);
+    assert!(last_error(&s).contains("seven is not allowed"));
+    for vr in [S, K2] {
+        let mut out = [f64::NAN];
+        assert_eq!(i.get_real(&[vr], &mut out), fmi2Status::Error, "vr {vr}");
+        assert!(last_error(&s).contains("no model of the present parameters"), "{}", last_error(&s));
+    }
+    assert_eq!(get(&mut i, K), 7.0, "what was set stays readable");
 }
 
 #[test]

@@ -119,33 +119,37 @@ fn parse_fmu_arg(s: &str) -> (Option<String>, PathBuf) {
     (None, PathBuf::from(s))
 }
 
-/// `--loop` with `--step`: each instance's sample period `Ts` (a `--param` or its start value)
-/// must divide the step, else its first fmi2DoStep refuses; refused here, before anything runs.
-/// A step of several Ts is allowed but warned about: the plant holds u over the whole step while
-/// the controller takes its samples on one y, a loop it was not designed for.
-fn check_loop_step(instances: &[epa::cosim::Instance], params: &[(epa::cosim::VarPath, String)], h: f64) -> CliResult {
-    for inst in instances {
-        let given = params.iter().find(|(p, _)| p.instance == inst.name() && p.variable == "Ts");
-        let ts = match given {
-            Some((_, text)) => text.trim().parse::<f64>().ok(),
-            None => match inst.info().variable("Ts").and_then(|v| v.start.clone()) {
-                Some(epa::cosim::Value::Real(ts)) => Some(ts),
-                _ => None,
-            },
-        };
-        let Some(ts) = ts.filter(|ts| ts.is_finite() && *ts > 0.0) else { continue };
+/// `--loop`: each instance's sample period `Ts`, as set up, must divide the communication step,
+/// else its first fmi2DoStep refuses (the FMU's own criterion, 1e-6 relative); refused here,
+/// before anything runs. A step of several Ts is allowed but warned about: the plant holds u over
+/// the whole step while the controller takes its samples on one y, a loop it was not designed for.
+fn check_loop_step(master: &mut Master) -> CliResult {
+    let h = master.step_size();
+    if !(h.is_finite() && h > 0.0) {
+        return Ok(()); // the master's own check says what is wrong
+    }
+    let names: Vec<String> = master.instances().iter().map(|i| i.name().to_owned()).collect();
+    for name in names {
+        let Some(inst) = master.instance_mut(&name) else { continue };
+        if inst.info().variable("Ts").is_none() {
+            continue;
+        }
+        let Ok(epa::cosim::Value::Real(ts)) = inst.get("Ts") else { continue };
+        if !(ts.is_finite() && ts > 0.0) {
+            continue;
+        }
         let n = (h / ts).round();
-        if n < 1.0 || (h - n * ts).abs() > 1e-9 * ts.max(h) {
+        if n < 1.0 || (h - n * ts).abs() > 1e-6 * h {
             return Err(input_err(format!(
-                "--step {h} s is not a whole multiple of {}'s sample period Ts = {ts} s: its first step would be \
-                 refused",
-                inst.name()
+                "the communication step {h} s is not a whole multiple of {name}'s sample period Ts = {ts} s: its \
+                 first step would be refused"
             )));
         }
-        if n > 1.0 && inst.name() == LOOP_CONTROLLER {
+        if n > 1.0 && inst.fmu_name() == LOOP_CONTROLLER {
             eprintln!(
-                "epa cosim: warning: --step {h} s is {n} × Ts: within a step the plant holds u while the controller \
-                 takes {n} samples of one y, a loop it was not designed for; close a feedback loop at --step {ts}"
+                "epa cosim: warning: the communication step {h} s is {n} × Ts: within a step the plant holds u while \
+                 the controller takes {n} samples of one y, a loop it was not designed for; close a feedback loop at \
+                 --step {ts}"
             );
         }
     }
@@ -230,9 +234,6 @@ pub fn run(args: Args) -> CliResult {
         let name = name.clone().unwrap_or_else(|| fmu.name().to_owned());
         instances.push(fmu.instantiate_with(&name, &options).map_err(cosim_err)?);
     }
-    if let (true, Some(h)) = (args.closed_loop, args.step) {
-        check_loop_step(&instances, &params, h)?;
-    }
     let config = MasterConfig {
         connections,
         inputs,
@@ -244,6 +245,9 @@ pub fn run(args: Args) -> CliResult {
         scheme,
     };
     let mut master = Master::new(instances, &config).map_err(cosim_err)?;
+    if args.closed_loop {
+        check_loop_step(&mut master)?;
+    }
 
     let summary = match &args.out {
         Some(path) => {

@@ -76,7 +76,7 @@ pub fn run(a: Args) -> CliResult {
     };
     write_time_y(&a.out, &rec.time, &y).map_err(|e| CliError::failure(anyhow!("cannot write: {e}")))?;
     let what = match a.horizon {
-        Some(k) => format!("{k}-step-ahead prediction ({} s ahead)", k as f64 * ts),
+        Some(k) => format!("{k}-step-ahead prediction ({} s ahead)", (k as f64 * ts * 1e9).round() / 1e9),
         None => "free-run simulation".to_string(),
     };
     println!("wrote {} ({} samples of time,y: the {what} of {})", a.out.display(), y.len(), a.recording.display());
