@@ -383,6 +383,9 @@ fn period_mismatch_with_the_endpoint_is_refused_before_anything_moves() {
     epa::model::ModelFile::new(&rig_model(), 0.001).save(&model).unwrap();
     let server = start_rig_server(dir.path(), "mismatch", &["--idle-exit", "1"]);
     let out = dir.path().join("x.csv");
+    // An earlier run's timing file beside the new recording's name: it must not outlive this run.
+    let earlier = epa::daq::timing_path(&out);
+    std::fs::write(&earlier, "{\"completed\": true}\n").unwrap();
     let backend = format!("udp:{}", server.addr);
     let o = daq(&[
         "--native",
@@ -400,4 +403,8 @@ fn period_mismatch_with_the_endpoint_is_refused_before_anything_moves() {
     assert!(stderr(&o).contains("10000 µs but the host period is 1000 µs"), "{}", stderr(&o));
     let log = read_command_log(&server.log);
     assert!(log.iter().all(|c| c.status & cmd::ENABLE == 0), "no enabled command was sent: {log:?}");
+    // Refused before the first tick: no header-only recording is left to block a retry, and the
+    // earlier timing file is gone.
+    assert!(!out.exists(), "a recording without a row was left");
+    assert!(!earlier.exists(), "the earlier run's timing file was left beside the new recording's name");
 }

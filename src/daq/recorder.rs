@@ -64,6 +64,11 @@ impl Recorder {
         &self.path
     }
 
+    /// Rows written so far (the header not counted).
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
     pub fn flush_every(&self) -> u64 {
         self.flush_every
     }

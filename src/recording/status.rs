@@ -10,6 +10,9 @@ pub const STATUS_COLUMN: &str = "status";
 pub const STATUS_OK: &str = "ok";
 const STALE: &str = "stale";
 const FAULT: &str = "fault:";
+/// The DAQ watchdog's stuck-sensor fault, and how close two readings are to count as one there.
+const STUCK: &str = "fault:stuck_sensor";
+const STUCK_TOL: f64 = 1e-9;
 
 fn is_ok(s: &str) -> bool {
     s == STATUS_OK
@@ -76,8 +79,17 @@ impl Recording {
             )));
         };
         let tail = &status[last_ok + 1..];
-        let ending = tail.iter().find(|s| s.starts_with(FAULT)).map(|f| (f.clone(), line(last_ok + 1), tail.len()));
-        let end = if ending.is_some() { last_ok + 1 } else { n };
+        let fault = tail.iter().find(|s| s.starts_with(FAULT)).cloned();
+        let mut end = if fault.is_some() { last_ok + 1 } else { n };
+        // A stuck sensor is found only after it has read one position for a while, and those rows
+        // were `ok` when written: the frozen ones are left out too (the first is the last reading).
+        if fault.as_deref() == Some(STUCK) {
+            let frozen = |k: usize| (self.y[k] - self.y[last_ok]).abs() <= STUCK_TOL;
+            while end > 1 && frozen(end - 2) {
+                end -= 1;
+            }
+        }
+        let ending = fault.map(|f| (f, line(end), n - end));
 
         let mut notes = Vec::new();
         let keep = match status[..end].iter().position(|s| !is_ok(s)) {
@@ -117,7 +129,11 @@ impl Recording {
         };
         if let Some((fault, at, rows)) = &ending {
             if notes.is_empty() {
-                notes.push(format!("left out the run's end: {rows} rows from line {at} on, after `{fault}`"));
+                let frozen = if fault == STUCK { ", where the sensor's reading froze" } else { "" };
+                notes.push(format!(
+                    "left out the run's end: {rows} row{} from line {at} on{frozen} (it ended on `{fault}`)",
+                    if *rows == 1 { "" } else { "s" }
+                ));
             }
         }
         if keep.len() < MIN_SAMPLES {
@@ -200,13 +216,27 @@ mod tests {
         // Ctrl-C: one `fault:interrupted` row ends the run.
         let mut rec = parse(&with_status(&csv_text(300), 299..300, "fault:interrupted"));
         let note = rec.measured_only("rig.csv", false).unwrap().expect("a note");
-        assert!(note.contains("left out the run's end: 1 rows from line 301 on, after `fault:interrupted`"), "{note}");
+        assert!(
+            note.contains("left out the run's end: 1 row from line 301 on (it ended on `fault:interrupted`)"),
+            "{note}"
+        );
         assert_eq!(rec.len(), 299);
         // A lost sensor: stale ticks, then the fault they raise.
         let text = with_status(&with_status(&csv_text(300), 280..282, "stale"), 282..300, "fault:stale_sample");
         let mut rec = parse(&text);
         rec.measured_only("rig.csv", false).unwrap().expect("a note");
         assert_eq!((rec.len(), rec.line_range()), (280, Some((2, 281))));
+        // A stuck sensor: the position froze at sample 200 (its last reading), found at 260.
+        let mut lines: Vec<String> =
+            with_status(&csv_text(300), 260..300, "fault:stuck_sensor").lines().map(String::from).collect();
+        for line in lines.iter_mut().skip(202) {
+            let f: Vec<&str> = line.split(',').collect();
+            *line = format!("{},{},{},{},{}", f[0], f[1], f[2], 0.001 * 200.0, f[4]);
+        }
+        let mut rec = parse(&(lines.join("\n") + "\n"));
+        let note = rec.measured_only("rig.csv", false).unwrap().expect("a note");
+        assert_eq!((rec.len(), rec.line_range()), (201, Some((2, 202))), "{note}");
+        assert!(note.contains("99 rows from line 203 on, where the sensor's reading froze"), "{note}");
         // Too little before the fault.
         let mut rec = parse(&with_status(&csv_text(100), 30..100, "fault:nan_position"));
         let e = rec.measured_only("rig.csv", true).unwrap_err().to_string();

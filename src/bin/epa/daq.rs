@@ -401,6 +401,15 @@ pub fn run(args: Args) -> CliResult {
     let stop = stop_flag()?;
     let mut rec = if args.overwrite { Recorder::create(&args.out, ts) } else { Recorder::create_new(&args.out, ts) }
         .map_err(daq_err)?;
+    // A timing file beside a new recording is an earlier run's: gone before this one starts, so
+    // that a run killed before it writes its own leaves none that claims a complete run.
+    let sidecar = daq::timing_path(&args.out);
+    match std::fs::remove_file(&sidecar) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(CliError::failure(anyhow!("{}: cannot remove the earlier timing file: {e}", sidecar.display())))
+        }
+        _ => {}
+    }
     // While the valve is commanded, nothing about stderr may end the process: a reader of a pipe
     // that went away (`2>&1 | tee`, Ctrl-C kills tee too) would SIGPIPE it before the null goes
     // out, and a dead terminal makes eprintln! panic. So SIGPIPE is ignored for the run and the
@@ -411,10 +420,16 @@ pub fn run(args: Args) -> CliResult {
             let _ = writeln!(std::io::stderr(), "epa daq: {m}");
         })
     })
-    .map_err(daq_err)?;
+    .map_err(|e| {
+        // Refused before the first tick (no endpoint answered, periods differ): the header-only
+        // file just created is no recording, and would block a retry.
+        if rec.rows() == 0 && std::fs::metadata(&args.out).is_ok_and(|m| m.is_file()) {
+            let _ = std::fs::remove_file(&args.out);
+        }
+        daq_err(e)
+    })?;
     drop(rec);
 
-    let sidecar = daq::timing_path(&args.out);
     let mut doc = serde_json::to_value(&report).map_err(CliError::failure)?;
     doc["recording"] = serde_json::Value::String(args.out.display().to_string());
     epa::fsio::write(&sidecar, serde_json::to_string_pretty(&doc).map_err(CliError::failure)? + "\n")
