@@ -75,6 +75,40 @@ impl UdpBackend {
         };
         r.map_err(|e| DaqError::Backend(format!("UDP socket setup: {e}")))
     }
+
+    /// One datagram if one arrives within `d`, else None. On Linux the wait is ppoll(2), a
+    /// high-resolution timer: a socket read timeout is rounded up to the kernel's tick (10–12 ms
+    /// measured for a 5 ms wait), which made every tick without a fresh sample miss its deadline.
+    #[cfg(target_os = "linux")]
+    fn recv_within(&mut self, d: Duration) -> Result<Option<Received>, DaqError> {
+        use std::os::fd::AsRawFd;
+        self.set_wait(None)?;
+        let mut pfd = libc::pollfd { fd: self.sock.as_raw_fd(), events: libc::POLLIN, revents: 0 };
+        let ts = libc::timespec {
+            tv_sec: d.as_secs().min(i32::MAX as u64) as libc::time_t,
+            tv_nsec: d.subsec_nanos() as libc::c_long,
+        };
+        // SAFETY: one valid pollfd that lives across the call, a valid timespec, no signal mask.
+        let ready = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+        if ready < 0 {
+            let e = std::io::Error::last_os_error();
+            if e.kind() == ErrorKind::Interrupted {
+                return Ok(None);
+            }
+            return Err(DaqError::Backend(format!("UDP wait for {}: {e}", self.peer)));
+        }
+        if ready == 0 {
+            return Ok(None);
+        }
+        self.recv_one()
+    }
+
+    /// One datagram if one arrives within `d`, else None (the socket's read timeout elsewhere).
+    #[cfg(not(target_os = "linux"))]
+    fn recv_within(&mut self, d: Duration) -> Result<Option<Received>, DaqError> {
+        self.set_wait(Some(d))?;
+        self.recv_one()
+    }
 }
 
 fn decode_sample(b: &[u8]) -> Received {
@@ -103,8 +137,7 @@ impl Backend for UdpBackend {
                 if left.is_zero() {
                     break;
                 }
-                self.set_wait(Some(left))?;
-                match self.recv_one()? {
+                match self.recv_within(left)? {
                     Some(Ok(s)) => return Ok(s),
                     Some(Err(e)) => malformed = Some(e),
                     None => {}
@@ -142,8 +175,7 @@ impl Backend for UdpBackend {
                 if left.is_zero() {
                     break;
                 }
-                self.set_wait(Some(left))?;
-                if let Some(r) = self.recv_one()? {
+                if let Some(r) = self.recv_within(left)? {
                     got = ok(&r);
                     out.push(r);
                 }
