@@ -442,12 +442,17 @@ pub fn run(args: Args) -> CliResult {
     }
     match &report.fault {
         None => Ok(()),
-        Some(f) => Err(CliError::failure(anyhow!(
-            "run ended by a fault ({}) at t = {:.3} s; the valve is at null; recording in {}",
-            f.kind,
-            f.time_s,
-            args.out.display()
-        ))),
+        Some(f) => {
+            // Under --on-fault wait the run went on to its end with the valve at null.
+            let (kind, t, out) = (&f.kind, f.time_s, args.out.display());
+            Err(CliError::failure(
+                if report.on_fault == daq::OnFault::Wait && report.ticks_run == report.ticks_planned {
+                    anyhow!("a fault ({kind}) at t = {t:.3} s put the valve at null for the rest of the run; recording in {out}")
+                } else {
+                    anyhow!("run ended by a fault ({kind}) at t = {t:.3} s; the valve is at null; recording in {out}")
+                },
+            ))
+        }
     }
 }
 
