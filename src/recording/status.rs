@@ -85,7 +85,7 @@ impl Recording {
         // were `ok` when written: the frozen ones are left out too (the first is the last reading).
         if fault.as_deref() == Some(STUCK) {
             let frozen = |k: usize| (self.y[k] - self.y[last_ok]).abs() <= STUCK_TOL;
-            while end > 1 && frozen(end - 2) {
+            while end > 1 && is_ok(&status[end - 2]) && frozen(end - 2) {
                 end -= 1;
             }
         }
@@ -97,6 +97,9 @@ impl Recording {
             Some(first) => {
                 let best = longest_run(&status[..end]);
                 let span = |r: &std::ops::Range<usize>| {
+                    if r.is_empty() {
+                        return "none".to_string();
+                    }
                     format!(
                         "lines {}–{} ({} samples, {:.2} s)",
                         line(r.start),
@@ -237,6 +240,18 @@ mod tests {
         let note = rec.measured_only("rig.csv", false).unwrap().expect("a note");
         assert_eq!((rec.len(), rec.line_range()), (201, Some((2, 202))), "{note}");
         assert!(note.contains("99 rows from line 203 on, where the sensor's reading froze"), "{note}");
+        // Held (stale) rows inside the frozen stretch stop the walk back: they are refused as such.
+        let text = with_status(&with_status(&csv_text(300), 250..252, "stale"), 260..300, "fault:stuck_sensor");
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        for line in lines.iter_mut().skip(241) {
+            let f: Vec<&str> = line.split(',').collect();
+            *line = format!("{},{},{},{},{}", f[0], f[1], f[2], 0.001 * 240.0, f[4]);
+        }
+        let mut rec = parse(&(lines.join("\n") + "\n"));
+        let e = rec.clone().measured_only("rig.csv", false).unwrap_err().to_string();
+        assert!(e.contains("line 252, column `status`: `stale`"), "{e}");
+        rec.measured_only("rig.csv", true).unwrap().expect("a note");
+        assert_eq!(rec.line_range(), Some((2, 251)), "the ok stretch before the stale rows");
         // Too little before the fault.
         let mut rec = parse(&with_status(&csv_text(100), 30..100, "fault:nan_position"));
         let e = rec.measured_only("rig.csv", true).unwrap_err().to_string();
