@@ -377,7 +377,7 @@ fn rows_the_daq_host_did_not_measure_are_refused_or_left_out_with_only_ok() {
     let from_ended = dir.path().join("ended.json");
     let o = identify_with(&ended_csv, &from_ended, &["--seed", "2"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    assert!(stderr(&o).contains("left out the run's end: 1 rows"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("left out the run's end: 1 row from line"), "{}", stderr(&o));
     assert_eq!(without_source(&from_ended), without_source(&reference));
 
     let simulate = |csv: &Path, out: &Path, extra: &[&str]| {
