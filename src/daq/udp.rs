@@ -76,13 +76,13 @@ impl UdpBackend {
         r.map_err(|e| DaqError::Backend(format!("UDP socket setup: {e}")))
     }
 
-    /// One datagram if one arrives within `d`, else None. On Linux the wait is ppoll(2), a
+    /// One datagram if one arrives within `d`, else None; the socket is non-blocking (`set_wait(None)`
+    /// by the caller, once). On Linux the wait is ppoll(2), a
     /// high-resolution timer: a socket read timeout is rounded up to the kernel's tick (10–12 ms
     /// measured for a 5 ms wait), which made every tick without a fresh sample miss its deadline.
     #[cfg(target_os = "linux")]
     fn recv_within(&mut self, d: Duration) -> Result<Option<Received>, DaqError> {
         use std::os::fd::AsRawFd;
-        self.set_wait(None)?;
         let mut pfd = libc::pollfd { fd: self.sock.as_raw_fd(), events: libc::POLLIN, revents: 0 };
         let ts = libc::timespec {
             tv_sec: d.as_secs().min(i32::MAX as u64) as libc::time_t,
@@ -129,6 +129,7 @@ impl Backend for UdpBackend {
         let probe = Frame::command(0, 0, cmd::PROBE, self.period_us, 0.0);
         let t0 = Instant::now();
         let mut malformed = None;
+        self.set_wait(None)?;
         while t0.elapsed() < PROBE_TIMEOUT {
             self.send_frame(&probe)?;
             let until = Instant::now() + PROBE_INTERVAL;

@@ -187,6 +187,14 @@ mod tests {
         lines.join("\n") + "\n"
     }
 
+    /// Sets `y` to `y` on the text lines from index `from` on (a sensor whose reading froze).
+    fn freeze_y(lines: &mut [String], from: usize, y: f64) {
+        for line in lines.iter_mut().skip(from) {
+            let f: Vec<&str> = line.split(',').collect();
+            *line = format!("{},{},{},{y},{}", f[0], f[1], f[2], f[4]);
+        }
+    }
+
     fn parse(text: &str) -> Recording {
         Recording::parse_csv(text, "rig.csv").unwrap()
     }
@@ -232,10 +240,7 @@ mod tests {
         // A stuck sensor: the position froze at sample 200 (its last reading), found at 260.
         let mut lines: Vec<String> =
             with_status(&csv_text(300), 260..300, "fault:stuck_sensor").lines().map(String::from).collect();
-        for line in lines.iter_mut().skip(202) {
-            let f: Vec<&str> = line.split(',').collect();
-            *line = format!("{},{},{},{},{}", f[0], f[1], f[2], 0.001 * 200.0, f[4]);
-        }
+        freeze_y(&mut lines, 202, 0.001 * 200.0);
         let mut rec = parse(&(lines.join("\n") + "\n"));
         let note = rec.measured_only("rig.csv", false).unwrap().expect("a note");
         assert_eq!((rec.len(), rec.line_range()), (201, Some((2, 202))), "{note}");
@@ -243,10 +248,7 @@ mod tests {
         // Held (stale) rows inside the frozen stretch stop the walk back: they are refused as such.
         let text = with_status(&with_status(&csv_text(300), 250..252, "stale"), 260..300, "fault:stuck_sensor");
         let mut lines: Vec<String> = text.lines().map(String::from).collect();
-        for line in lines.iter_mut().skip(241) {
-            let f: Vec<&str> = line.split(',').collect();
-            *line = format!("{},{},{},{},{}", f[0], f[1], f[2], 0.001 * 240.0, f[4]);
-        }
+        freeze_y(&mut lines, 241, 0.001 * 240.0);
         let mut rec = parse(&(lines.join("\n") + "\n"));
         let e = rec.clone().measured_only("rig.csv", false).unwrap_err().to_string();
         assert!(e.contains("line 252, column `status`: `stale`"), "{e}");
